@@ -116,6 +116,7 @@ int mpu9250_dev_mag_init(mpu9250_dev_t *d)
     int ret = ak8963_init(d);
     if (ret < 0) return mag_fail(d, ret);
     d->mag_ok = true;
+    d->mag_ready_ns = d->bus->now_ns(d->bus->ctx);
     return 0;
 }
 
@@ -235,5 +236,21 @@ int mpu9250_dev_mag_read(mpu9250_dev_t *d, ak8963_sample_t *m)
     int ret = rd(d, AK8963_ADDR, AK_ST1, b, sizeof b);
     if (ret < 0) return mag_fail(d, ret);
     ak8963_decode(b, d->asa, m);
+    int64_t now = d->bus->now_ns(d->bus->ctx);
+    if (m->ready) d->mag_ready_ns = now;
+    else if (now - d->mag_ready_ns > mpu9250_dev_mag_stale_ns(d)) {
+        uint8_t cntl1;
+        ret = rd(d, AK8963_ADDR, AK_CNTL1, &cntl1, 1);
+        if (ret < 0) return mag_fail(d, ret);
+        snprintf(d->err, sizeof d->err, "no new magnetometer reading for %.2f s (one is due every %d ms); CNTL1 is 0x%02x (set to 0x%02x)%s",
+             (now - d->mag_ready_ns) / 1e9, d->set.mag_mode == AK_MODE_CONT_8HZ ? 125 : 10, cntl1, mag_cntl1(d),
+             cntl1 != mag_cntl1(d) ? ": the AK8963 was reset or powered down" : "");
+        return mag_fail(d, -ETIMEDOUT);
+    }
     return 0;
+}
+
+int64_t mpu9250_dev_mag_stale_ns(const mpu9250_dev_t *d)
+{
+    return (d->set.mag_mode == AK_MODE_CONT_8HZ ? 5 * 125 : 5 * 10) * MS + 50 * MS;
 }

@@ -9,6 +9,7 @@
  *   -ENODEV  wrong chip (WHO_AM_I or AK8963 WIA not what is expected; err says what was found)
  *   -ESTALE  (mpu9250_dev_verify) the chip answers but lost its configuration: re-initialise
  *   -EIO     a register did not read back what was written
+ *   -ETIMEDOUT (mpu9250_dev_mag_read) the AK8963 answers but delivers no readings
  *   others   from the bus: -ENXIO/-EREMOTEIO no answer (i2c_is_nack), -ETIMEDOUT, ... */
 #ifndef AHRSLAB_MPU9250_DEV_H
 #define AHRSLAB_MPU9250_DEV_H
@@ -27,6 +28,7 @@ typedef struct {
     uint8_t asa_raw[3];            /* AK8963 fuse ROM */
     double asa[3];                 /* sensitivity adjustment factors from asa_raw */
     bool mag_ok;                   /* the AK8963 is configured and answered the last time it was asked */
+    int64_t mag_ready_ns;          /* bus time of its last new reading (or of its init) */
     char err[256];
     char mag_err[256];             /* why not, while !mag_ok */
 } mpu9250_dev_t;
@@ -61,7 +63,11 @@ int mpu9250_dev_fifo_state(mpu9250_dev_t *d, mpu9250_fifo_state_t *st);
 /* Reads `frames` whole frames (at most MPU_FIFO_SIZE / MPU_FRAME_BYTES) in one transaction. */
 int mpu9250_dev_fifo_read(mpu9250_dev_t *d, unsigned frames, mpu9250_frame_t *out);
 /* One ST1..ST2 burst from the AK8963, decoded with the ASA factors, in the chip's axes (while
- * d->mag_ok). A failure clears d->mag_ok. */
+ * d->mag_ok). A failure clears d->mag_ok; so does -ETIMEDOUT when no new reading came for
+ * mpu9250_dev_mag_stale_ns(): a chip that answers but stopped measuring (a brown-out puts it in
+ * power-down) would otherwise pass for one that merely has nothing new. */
 int mpu9250_dev_mag_read(mpu9250_dev_t *d, ak8963_sample_t *m);
+/* Five measurement periods plus 50 ms (100 ms at 100 Hz, 675 ms at 8 Hz). */
+int64_t mpu9250_dev_mag_stale_ns(const mpu9250_dev_t *d);
 
 #endif

@@ -71,6 +71,7 @@ def main():
     longest = max(runs, default=(0, len(imu)))
     facts["mag_gap_max"] = longest[0]
     facts["mag_gaps_long"] = sum(1 for r, _ in runs if r > 100)
+    facts["mag_gap_long_last"] = next((r for r, _ in reversed(runs) if r > 100), 0)
     facts["mag_valid_after_gap"] = sum(1 for m in imu[longest[1]:] if m.mag_valid)
     facts["clip_flags"] = sum(1 for m in imu if m.flags & (imu_t.FLAG_GYRO_CLIP | imu_t.FLAG_ACCEL_CLIP))
     if imu:

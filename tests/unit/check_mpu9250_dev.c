@@ -237,6 +237,40 @@ START_TEST(drains_frames_and_the_magnetometer)
 }
 END_TEST
 
+/* A brown-out resets the AK8963 to power-down: it answers, but DRDY never comes again */
+START_TEST(a_magnetometer_that_stops_measuring_is_noticed)
+{
+    int64_t t0;
+    ck_assert_int_eq(mpu9250_dev_init(&DEV, &t0), 0);
+    ak8963_sample_t m;
+    D.ak[AK_ST1] = AK_ST1_DRDY;
+    ck_assert_int_eq(mpu9250_dev_mag_read(&DEV, &m), 0);
+    D.ak[AK_ST1] = 0;
+    D.ak[AK_CNTL1] = AK_MODE_POWER_DOWN;
+    int64_t last = D.now;
+    ck_assert_int_eq(mpu9250_dev_mag_stale_ns(&DEV), 100000000LL);
+    while (D.now - last < 100000000LL) { /* nothing new is normal for up to five periods + 50 ms */
+        ck_assert_int_eq(mpu9250_dev_mag_read(&DEV, &m), 0);
+        ck_assert(!m.ready && DEV.mag_ok);
+        D.now += 5000000;
+    }
+    ck_assert_int_eq(mpu9250_dev_mag_read(&DEV, &m), -ETIMEDOUT);
+    ck_assert(!DEV.mag_ok);
+    ck_assert_msg(strstr(DEV.mag_err, "no new magnetometer reading for 0.10 s (one is due every 10 ms); CNTL1 is 0x00 "
+                                      "(set to 0x16): the AK8963 was reset or powered down"),
+                  "%s", DEV.mag_err);
+    /* its init starts the clock again */
+    ck_assert_int_eq(mpu9250_dev_mag_init(&DEV), 0);
+    D.now += 90000000;
+    ck_assert_int_eq(mpu9250_dev_mag_read(&DEV, &m), 0);
+    /* at 8 Hz the limit is 675 ms */
+    mpu9250_settings_t s = mpu9250_settings_default();
+    s.mag_mode = AK_MODE_CONT_8HZ;
+    mpu9250_dev_setup(&DEV, &BUS, 0x68, &s);
+    ck_assert_int_eq(mpu9250_dev_mag_stale_ns(&DEV), 675000000LL);
+}
+END_TEST
+
 static Suite *mpu9250_dev_suite(void)
 {
     Suite *s = suite_create("mpu9250_dev");
@@ -248,6 +282,7 @@ static Suite *mpu9250_dev_suite(void)
     tcase_add_test(tc, verify_tells_a_reset_chip_from_a_glitch);
     tcase_add_test(tc, the_magnetometer_fails_alone);
     tcase_add_test(tc, drains_frames_and_the_magnetometer);
+    tcase_add_test(tc, a_magnetometer_that_stops_measuring_is_noticed);
     suite_add_tcase(s, tc);
     return s;
 }

@@ -28,6 +28,7 @@ typedef struct {
     int nack_next;            /* transactions still to fail (control nack=N) */
     int stall_next_ms;        /* the next transaction takes this long (control stall_ms=N) */
     int mag_overflow_next;    /* AK8963 samples still to report HOFL (control mag_overflow=N) */
+    bool mag_reset_next;      /* the AK8963 resets to power-down before the next transaction (control mag_reset=1) */
     bool driver_bound;        /* FAKE_I2C_DRIVER_BOUND: I2C_SLAVE on the MPU address says EBUSY */
 } fake_faults_t;
 

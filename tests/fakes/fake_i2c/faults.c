@@ -54,7 +54,9 @@ static void apply(const char *key, long v)
     else if (!strcmp(key, "nack")) fake.nack_next = (int)v;
     else if (!strcmp(key, "stall_ms")) fake.stall_next_ms = (int)v;
     else if (!strcmp(key, "mag_overflow")) fake.mag_overflow_next = (int)v;
-    else fprintf(stderr, "fake_i2c: control: unknown key \"%s\" (expected present, mag_present, whoami, nack, stall_ms, mag_overflow)\n", key);
+    else if (!strcmp(key, "mag_reset")) fake.mag_reset_next = v != 0;
+    else fprintf(stderr, "fake_i2c: control: unknown key \"%s\" (expected present, mag_present, whoami, nack, stall_ms, "
+                 "mag_overflow, mag_reset)\n", key);
 }
 
 /* "key=value" words; the whole file is applied once each time it changes */

@@ -29,6 +29,7 @@
  *                             nack=N          the next N transactions are not acknowledged
  *                             stall_ms=N      the next transaction takes N ms (a stalled reader)
  *                             mag_overflow=N  the next N AK8963 samples have HOFL set
+ *                             mag_reset=1     the AK8963 resets (a brown-out): it answers but is in power-down
  *   FAKE_I2C_LOG=FILE       "W <addr> <reg> <value>" per register write, EVENT and VIOLATION lines
  *                           (AK8963 mode changes without power-down or before 100 us)
  *   FAKE_I2C_TRUTH=FILE     the truth, one line per event:

@@ -388,6 +388,11 @@ int model_transfer(fake_msg_t *msgs, int n, int64_t now)
         ak_reset();
         fake_log("EVENT AK8963 power-up");
     }
+    if (fake.mag_reset_next) {
+        fake.mag_reset_next = false;
+        ak_reset();
+        fake_log("EVENT AK8963 brown-out (reset values: power-down mode)");
+    }
     if (M.powered) {
         mpu_advance(now);
         if (A.powered) ak_advance(now);
