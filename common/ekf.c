@@ -249,8 +249,9 @@ void ekf_init(ekf_t *st, const ekf_settings_t *s, const est_context_t *ctx)
     st->qg = st->qc = QUAT_IDENTITY;
     st->last_mag_utime = -1;
     st->mag_lp_dt_s = -1;
-    st->mag_disturbed = true;
     st->mag_cand_norm = -1;
+    /* not disturbed until a sample says so: with the site's field known, a first sample that matches it
+     * is fused at once rather than after the quiet spell that ends a disturbance */
     if (st->ctx.field_ut > 0 && isfinite(st->ctx.inclination_rad)) {
         st->mag_ref_norm = st->ctx.field_ut;
         st->mag_ref_dip = st->ctx.inclination_rad;

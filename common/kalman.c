@@ -157,7 +157,9 @@ static bool error_update(kalman_t *k, vec3_t z, vec3_t v, const double frac[3], 
 {
     double nis = 0, inv_s[3];
     for (int i = 0; i < 3; i++) {
-        double f = frac[i] > 0.05 ? frac[i] : 0.05; /* R_i = r2 / f, 1 / (P_i + R_i) = f / (f P_i + r2) */
+        /* R_i = r2 / f, 1 / (P_i + R_i) = f / (f P_i + r2): an axis outside the measured subspace
+         * (f = 0) learns nothing, so tilt updates do not make the heading variance over-confident */
+        double f = frac[i] > 0 ? frac[i] : 0;
         inv_s[i] = f / (f * k->ax[i].p[0][0] + r2);
         nis += z.v[i] * z.v[i] * inv_s[i];
     }

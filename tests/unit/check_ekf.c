@@ -245,6 +245,25 @@ START_TEST(magnetic_disturbance_is_rejected)
 }
 END_TEST
 
+/* With the site's field known, a matching field is fused from the first samples on: a heading 5 deg
+ * off after the first sample is corrected within 0.2 s, not held while a quiet spell is waited for. */
+START_TEST(site_field_is_fused_from_the_start)
+{
+    ekf_t st;
+    ekf_init(&st, &ekf_default_settings, &CTX);
+    quat_t q = quat_from_euler(euler_make(0, 0, 30 * ROT_DEG));
+    est_input_t in = syn_sample(T0, q, vec3_make(0, 0, 0), 0);
+    in.mag = quat_rotate_inv(quat_mul(quat_from_axis_angle(vec3_make(0, 0, 1), 5 * ROT_DEG), q), syn_field_ned(0));
+    est_output_t o;
+    ck_assert_int_eq(ekf_update(&st, &in, &o), 0);
+    ck_assert(syn_err_deg(o.q, q) > 4.9);
+    int64_t ut = T0 + 5000;
+    o = run_static(&st, q, vec3_make(0, 0, 0), 200, 0.2, &ut);
+    ck_assert_msg(!(o.flags & EST_FLAG_MAG_REJECTED), "flags 0x%x", o.flags);
+    ck_assert_msg(syn_err_deg(o.q, q) < 1.0, "heading error %.2f deg after 0.2 s", syn_err_deg(o.q, q));
+}
+END_TEST
+
 START_TEST(magnetometer_never_tilts)
 {
     /* every gate off: the disturbed heading is fused, yet roll and pitch must not follow it */
@@ -392,6 +411,7 @@ static Suite *ekf_suite(void)
     tcase_add_test(tc, sustained_external_acceleration_is_rejected);
     tcase_add_test(tc, sustained_rotation_is_not_learned_as_bias);
     tcase_add_test(tc, magnetic_disturbance_is_rejected);
+    tcase_add_test(tc, site_field_is_fused_from_the_start);
     tcase_add_test(tc, magnetometer_never_tilts);
     tcase_add_test(tc, bad_input_is_skipped_and_counted);
     tcase_add_test(tc, gap_in_time_restarts_from_the_new_sample);
