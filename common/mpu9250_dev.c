@@ -72,6 +72,7 @@ int mpu9250_dev_probe(mpu9250_dev_t *d)
 }
 
 static uint8_t mag_cntl1(const mpu9250_dev_t *d) { return (uint8_t)(AK_CNTL1_16BIT | d->set.mag_mode); }
+static int mag_period_ms(const mpu9250_dev_t *d) { return d->set.mag_mode == AK_MODE_CONT_8HZ ? 125 : 10; }
 
 /* AK8963 in bypass mode: soft reset, fuse ROM for the ASA bytes, then continuous 16-bit mode. Every
  * mode change goes through power-down with >= 100 us between (datasheet §6.3). */
@@ -243,7 +244,7 @@ int mpu9250_dev_mag_read(mpu9250_dev_t *d, ak8963_sample_t *m)
         ret = rd(d, AK8963_ADDR, AK_CNTL1, &cntl1, 1);
         if (ret < 0) return mag_fail(d, ret);
         snprintf(d->err, sizeof d->err, "no new magnetometer reading for %.2f s (one is due every %d ms); CNTL1 is 0x%02x (set to 0x%02x)%s",
-             (now - d->mag_ready_ns) / 1e9, d->set.mag_mode == AK_MODE_CONT_8HZ ? 125 : 10, cntl1, mag_cntl1(d),
+             (now - d->mag_ready_ns) / 1e9, mag_period_ms(d), cntl1, mag_cntl1(d),
              cntl1 != mag_cntl1(d) ? ": the AK8963 was reset or powered down" : "");
         return mag_fail(d, -ETIMEDOUT);
     }
@@ -252,5 +253,5 @@ int mpu9250_dev_mag_read(mpu9250_dev_t *d, ak8963_sample_t *m)
 
 int64_t mpu9250_dev_mag_stale_ns(const mpu9250_dev_t *d)
 {
-    return (d->set.mag_mode == AK_MODE_CONT_8HZ ? 5 * 125 : 5 * 10) * MS + 50 * MS;
+    return (5 * mag_period_ms(d) + 50) * MS;
 }
