@@ -32,6 +32,13 @@ const cfg_field_t calib_fields[] = {
                "mean die temperature during the bias measurement (information)"),
     CFG_INT(calib_t, gyro_samples, "gyro_samples", 0, 100000000, 0, "", "samples in the bias measurement"),
     CFG_STRING(calib_t, gyro_time, "gyro_time", "", "when the bias was measured, UTC (information)"),
+    CFG_VEC_N(calib_t, gyro_scale, n_gyro_scale, "gyro_scale", 3, 0.5, 2, "",
+              "gyro scale correction per axis (gyro_cal = gyro_scale (gyro - gyro_bias))"),
+    CFG_DOUBLE(calib_t, gyro_scale_residual_deg, "gyro_scale_residual_deg", 0, 180, 0, "deg",
+               "RMS misfit of the gyro scale fit (information)"),
+    CFG_VEC_N(calib_t, gyro_scale_turns, n_gyro_scale_turns, "gyro_scale_turns", 3, 0, 1e6, "turns",
+              "rotation about each axis in the gyro scale calibration (information)"),
+    CFG_STRING(calib_t, gyro_scale_time, "gyro_scale_time", "", "when the gyro scale was calibrated, UTC (information)"),
     CFG_VEC_N(calib_t, accel_offset_m_s2, n_accel_offset, "accel_offset_m_s2", 3, -50, 50, "m/s^2",
               "accelerometer offset b (accel_cal = accel_correction (accel - b))"),
     CFG_VEC_N(calib_t, accel_correction, n_accel_corr, "accel_correction", 9, -10, 10, "",
@@ -123,8 +130,8 @@ int calib_write(const char *path, const calib_t *c, char *err, size_t errlen)
     cJSON *o = cJSON_CreateObject();
     if (!o) return -ENOMEM;
     cJSON_AddStringToObject(o, "_comment",
-                            "written by mag_calibrator: mag_cal = soft_iron (mag - hard_iron_ut), gyro_cal = gyro - "
-                            "gyro_bias_rad_s, accel_cal = accel_correction (accel - accel_offset_m_s2); the previous "
+                            "written by mag_calibrator: mag_cal = soft_iron (mag - hard_iron_ut), gyro_cal = gyro_scale "
+                            "(gyro - gyro_bias_rad_s) per axis, accel_cal = accel_correction (accel - accel_offset_m_s2); the previous "
                             "version is in the .bak file");
     if (calib_has_mag(c)) {
         add_vec(o, "hard_iron_ut", c->hard_iron_ut, 3, 1e4);
@@ -142,6 +149,12 @@ int calib_write(const char *path, const calib_t *c, char *err, size_t errlen)
         add_num(o, "gyro_temperature_c", c->gyro_temperature_c, 1e2);
         cJSON_AddNumberToObject(o, "gyro_samples", c->gyro_samples);
         cJSON_AddStringToObject(o, "gyro_time", c->gyro_time);
+    }
+    if (calib_has_gyro_scale(c)) {
+        add_vec(o, "gyro_scale", c->gyro_scale, 3, 1e7);
+        add_num(o, "gyro_scale_residual_deg", c->gyro_scale_residual_deg, 1e4);
+        if (c->n_gyro_scale_turns) add_vec(o, "gyro_scale_turns", c->gyro_scale_turns, 3, 1e2);
+        cJSON_AddStringToObject(o, "gyro_scale_time", c->gyro_scale_time);
     }
     if (calib_has_accel(c)) {
         add_vec(o, "accel_offset_m_s2", c->accel_offset_m_s2, 3, 1e6);
@@ -175,11 +188,14 @@ void calib_apply(const calib_t *c, ahrslab_imu_t *m)
     }
     if (calib_has_gyro(c))
         for (int i = 0; i < 3; i++) m->gyro[i] -= c->gyro_bias_rad_s[i];
+    if (calib_has_gyro_scale(c))
+        for (int i = 0; i < 3; i++) m->gyro[i] *= c->gyro_scale[i];
     if (calib_has_accel(c)) {
         vec3_t a = vec3_from_array(m->accel);
         vec3_to_array(magfit_correct(c->accel_correction, vec3_from_array(c->accel_offset_m_s2), a), m->accel);
     }
-    if (calib_has_mag(c) || calib_has_gyro(c) || calib_has_accel(c)) m->flags |= AHRSLAB_IMU_T_FLAG_CALIBRATED;
+    if (calib_has_mag(c) || calib_has_gyro(c) || calib_has_gyro_scale(c) || calib_has_accel(c))
+        m->flags |= AHRSLAB_IMU_T_FLAG_CALIBRATED;
 }
 
 void calib_time_string(int64_t utime, char *buf, size_t n)

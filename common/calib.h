@@ -7,11 +7,12 @@
  *    "mag_time": "2026-03-01T10:00:00Z",
  *    "gyro_bias_rad_s": [3], "gyro_noise_rad_s": [3], "gyro_temperature_c": t, "gyro_samples": n,
  *    "gyro_time": "...",
+ *    "gyro_scale": [3], "gyro_scale_residual_deg": r, "gyro_scale_turns": [3], "gyro_scale_time": "...",
  *    "accel_offset_m_s2": [3], "accel_correction": [9 numbers, row-major], "accel_model": "full",
  *    "accel_gravity_m_s2": g, "accel_residual_m_s2": r, "accel_orientations": n, "accel_time": "..."}
  *
- * Any part may be absent. Applied: mag_cal = soft_iron (mag_raw - hard_iron), gyro_cal = gyro -
- * gyro_bias, accel_cal = accel_correction (accel - accel_offset). The file is read through
+ * Any part may be absent. Applied: mag_cal = soft_iron (mag_raw - hard_iron), gyro_cal = gyro_scale
+ * (gyro - gyro_bias) per axis, accel_cal = accel_correction (accel - accel_offset). The file is read through
  * common/config (errors name the file and key) and written atomically with the previous version kept
  * as <file>.bak. */
 #ifndef AHRSLAB_CALIB_H
@@ -38,6 +39,13 @@ typedef struct {
     int gyro_samples;
     char gyro_time[32];
 
+    int n_gyro_scale;            /* 3 with a gyro scale part (mag_calibrator gyro-scale), 0 without */
+    double gyro_scale[3];        /* per-axis correction: gyro_cal = gyro_scale (gyro - gyro_bias) */
+    double gyro_scale_residual_deg;
+    int n_gyro_scale_turns;
+    double gyro_scale_turns[3];  /* rotation about each axis in the calibration (information) */
+    char gyro_scale_time[32];
+
     int n_accel_offset, n_accel_corr; /* 3 and 9 with an accelerometer part, 0 without */
     double accel_offset_m_s2[3];
     double accel_correction[9];  /* symmetric positive definite, row-major */
@@ -52,6 +60,7 @@ extern const cfg_field_t calib_fields[];
 static inline bool calib_has_mag(const calib_t *c) { return c->n_hard == 3; }
 static inline bool calib_has_gyro(const calib_t *c) { return c->n_bias == 3; }
 static inline bool calib_has_accel(const calib_t *c) { return c->n_accel_offset == 3; }
+static inline bool calib_has_gyro_scale(const calib_t *c) { return c->n_gyro_scale == 3; }
 /* Sets the magnetometer / gyro / accelerometer part (and their counts). */
 void calib_set_mag(calib_t *c, vec3_t hard_iron_ut, const double soft_iron[9]);
 void calib_set_gyro(calib_t *c, vec3_t bias_rad_s, vec3_t noise_rad_s);

@@ -5,7 +5,8 @@
 # mag_calibrator applies (config/mag_calibrator_sim.json), the way a lab user calibrates the real one:
 # platform_sim (config/platform_sim.json, its sensor errors unchanged) is tumbled through every
 # orientation for `mag_calibrator fit`, held still for `mag_calibrator gyro-bias`, and held still in
-# 24 poses (20 distinct orientations: faces, edges, corners) for `mag_calibrator accel`, all on logs
+# 24 poses (20 distinct orientations: faces, edges, corners) for `mag_calibrator accel`, and turned
+# twice about z, x and y with rests in between for `mag_calibrator gyro-scale`, all on logs
 # written as fast as possible (deterministic: the same config gives the same calibration; only the
 # times in the file differ). Run it again after changing the simulated sensor in
 # config/platform_sim.json.
@@ -44,11 +45,16 @@ tumble = {"initial_rpy_deg": [0, 0, 0], "segments": [
      "with_previous": True},
     {"kind": "turn", "axis": "yaw", "amplitude_deg": 1800, "duration_s": 37, "with_previous": True}]}
 rest = {"initial_rpy_deg": base["motion"]["initial_rpy_deg"], "segments": [{"kind": "rest", "duration_s": 12}]}
+turns = {"initial_rpy_deg": base["motion"]["initial_rpy_deg"], "segments": [
+    {"kind": "rest", "duration_s": 3},
+    {"kind": "turn", "axis": "yaw", "amplitude_deg": 720, "duration_s": 8}, {"kind": "rest", "duration_s": 3},
+    {"kind": "turn", "axis": "roll", "amplitude_deg": 720, "duration_s": 8}, {"kind": "rest", "duration_s": 3},
+    {"kind": "turn", "axis": "pitch", "amplitude_deg": 720, "duration_s": 8}, {"kind": "rest", "duration_s": 3}]}
 poses = {"initial_rpy_deg": base["motion"]["initial_rpy_deg"], "repeat": True, "segments": [
     {"kind": "rest", "duration_s": 2.5},
     {"kind": "turn", "axis": "roll", "amplitude_deg": 120, "duration_s": 1.5},
     {"kind": "turn", "axis": "pitch", "amplitude_deg": 45, "duration_s": 1.5, "with_previous": True}]}
-for name, motion in (("tumble", tumble), ("rest", rest), ("poses", poses)):
+for name, motion in (("tumble", tumble), ("rest", rest), ("poses", poses), ("turns", turns)):
     c = dict(base, motion=motion, site=site)  # paths in a config are relative to it
     json.dump(c, open("%s/%s.json" % (tmp, name), "w"))
 PY
@@ -57,11 +63,13 @@ echo "{\"calibration_file\": \"$out\", \"site_file\": \"$(cat "$tmp/site_path")\
 step tumble "$BUILD/bin/platform_sim" --config "$tmp/tumble.json" --log "$tmp/tumble.lcm" --duration 40
 step rest "$BUILD/bin/platform_sim" --config "$tmp/rest.json" --log "$tmp/rest.lcm" --duration 12
 step poses "$BUILD/bin/platform_sim" --config "$tmp/poses.json" --log "$tmp/poses.lcm" --duration 96
+step turns "$BUILD/bin/platform_sim" --config "$tmp/turns.json" --log "$tmp/turns.lcm" --duration 36
 rm -f "$out"
 step fit "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/tumble.lcm" fit
 step gyro-bias "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/rest.lcm" gyro-bias
 step accel "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/poses.lcm" accel
+step gyro-scale "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/turns.lcm" gyro-scale
 rm -f "$out.bak"
-grep -E "hard iron|soft iron|gyro bias|accelerometer calibration|offset|scale error|residual|accepted" \
-    "$tmp/fit.out" "$tmp/gyro-bias.out" "$tmp/accel.out" | sed 's/^[^:]*://'
+grep -E "hard iron|soft iron|gyro bias|gyro scale|accelerometer calibration|offset|scale error|residual|misfit|accepted" \
+    "$tmp/fit.out" "$tmp/gyro-bias.out" "$tmp/accel.out" "$tmp/gyro-scale.out" | sed 's/^[^:]*://'
 echo "sim_calibration.sh: wrote $out"

@@ -135,14 +135,6 @@ static void report(const accel_run_t *a, const accelfit_result_t *r)
     printf("  noise gain  %9.2f (largest, the %s)\n", r->noise_gain, r->worst_unknown);
 }
 
-static int refuse(mc_t *mc, const char *why)
-{
-    log_error("accel calibration refused: %s; nothing written", why);
-    printf("refused: %s\n", why);
-    if (mc->bus) bus_set_state(mc->bus, AHRSLAB_STATUS_T_STATE_FAILED, "accel calibration refused: %s", why);
-    return 1;
-}
-
 static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r)
 {
     calib_t c;
@@ -153,13 +145,7 @@ static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_resu
     c.accel_residual_m_s2 = r->residual_rms_m_s2;
     c.accel_orientations = accelfit_orientations(a->pts, a->n, a->cfg->gates.min_separation_deg);
     calib_time_string(timebase_utime_now(), c.accel_time, sizeof c.accel_time);
-    char err[600];
-    if (calib_write(mc->cal_path, &c, err, sizeof err) < 0) {
-        log_error("%s", err);
-        return 1;
-    }
-    printf("accepted: written to %s (the previous file, if any, is %s.bak)\n", mc->cal_path, mc->cal_path);
-    return 0;
+    return mc_write(mc, &c);
 }
 
 int mc_accel(mc_t *mc)
@@ -189,13 +175,13 @@ int mc_accel(mc_t *mc)
                  "no still period of %g s or more in %.1f s of %s: the sensor never held still (hold it still for "
                  "2-3 s in each orientation)",
                  a.cfg->still.min_still_s, a.elapsed_s, mc->cfg.input_channel);
-        return refuse(mc, why);
+        return mc_refuse(mc, "accel calibration", why);
     }
-    if (accelfit_check(NULL, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return refuse(mc, why);
+    if (accelfit_check(NULL, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);
     accelfit_result_t r;
-    if (accelfit_fit(a.pts, a.n, &a.cfg->fit, &r, why, sizeof why) < 0) return refuse(mc, why);
+    if (accelfit_fit(a.pts, a.n, &a.cfg->fit, &r, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);
     report(&a, &r);
-    if (accelfit_check(&r, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return refuse(mc, why);
+    if (accelfit_check(&r, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);
     if (mc->dry_run) {
         printf("passed every gate; not written (--dry-run)\n");
         return 0;

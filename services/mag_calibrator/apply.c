@@ -30,7 +30,7 @@ static void describe(apply_t *a, const char *source)
         bool has;
         const char *name;
     } part[] = {{calib_has_mag(c), "hard/soft iron"}, {calib_has_gyro(c), "gyro bias"},
-                {calib_has_accel(c), "accel offset/scale"}};
+                {calib_has_gyro_scale(c), "gyro scale"}, {calib_has_accel(c), "accel offset/scale"}};
     for (size_t i = 0; i < sizeof part / sizeof part[0]; i++)
         if (part[i].has)
             len += (size_t)snprintf(parts + len, sizeof parts - len, "%s%s", len ? ", " : "", part[i].name);

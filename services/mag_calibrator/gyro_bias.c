@@ -65,12 +65,7 @@ int mc_gyro_bias(mc_t *mc)
     printf("  noise       %10.6f %10.6f %10.6f rad/s per sample\n", r.noise_rad_s.x, r.noise_rad_s.y, r.noise_rad_s.z);
     printf("  at rest     tilt %.3f deg, field turn %.3f deg, temperature %.1f C\n", r.tilt_deg, r.mag_turn_deg,
            r.temperature_c);
-    if (ret < 0) {
-        log_error("gyro bias refused: %s; nothing written", why);
-        printf("refused: %s\n", why);
-        if (mc->bus) bus_set_state(mc->bus, AHRSLAB_STATUS_T_STATE_FAILED, "gyro bias refused: %s", why);
-        return 1;
-    }
+    if (ret < 0) return mc_refuse(mc, "gyro bias", why);
     if (mc->dry_run) {
         printf("passed every rest check; not written (--dry-run)\n");
         return 0;
@@ -81,11 +76,5 @@ int mc_gyro_bias(mc_t *mc)
     c.gyro_temperature_c = isfinite(r.temperature_c) ? r.temperature_c : 0;
     c.gyro_samples = r.n;
     calib_time_string(timebase_utime_now(), c.gyro_time, sizeof c.gyro_time);
-    char err[600];
-    if (calib_write(mc->cal_path, &c, err, sizeof err) < 0) {
-        log_error("%s", err);
-        return 1;
-    }
-    printf("accepted: written to %s\n", mc->cal_path);
-    return 0;
+    return mc_write(mc, &c);
 }

@@ -1,6 +1,7 @@
 /* The input of fit and gyro-bias: IMU_RAW live from the bus, or from an LCM log as fast as possible. */
 #include <errno.h>
 #include <lcm/eventlog.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "log.h"
@@ -115,4 +116,23 @@ void mc_load_existing(const char *path, calib_t *c)
         log_warn("%s; replacing it (its contents are kept in %s.bak)", err.msg, path);
         calib_init(c);
     }
+}
+
+int mc_refuse(mc_t *mc, const char *what, const char *why)
+{
+    log_error("%s refused: %s; nothing written", what, why);
+    printf("refused: %s\n", why);
+    if (mc->bus) bus_set_state(mc->bus, AHRSLAB_STATUS_T_STATE_FAILED, "%s refused: %s", what, why);
+    return 1;
+}
+
+int mc_write(mc_t *mc, const calib_t *c)
+{
+    char err[600];
+    if (calib_write(mc->cal_path, c, err, sizeof err) < 0) {
+        log_error("%s", err);
+        return 1;
+    }
+    printf("accepted: written to %s (the previous file, if any, is %s.bak)\n", mc->cal_path, mc->cal_path);
+    return 0;
 }

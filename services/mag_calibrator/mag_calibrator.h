@@ -1,4 +1,4 @@
-/* mag_calibrator: the four modes (fit, gyro-bias, accel, apply) and what they share. */
+/* mag_calibrator: the five modes (fit, gyro-bias, gyro-scale, accel, apply) and what they share. */
 #ifndef MAG_CALIBRATOR_H
 #define MAG_CALIBRATOR_H
 
@@ -10,6 +10,7 @@
 #include "bus.h"
 #include "calib.h"
 #include "gyrobias.h"
+#include "gyroscale.h"
 #include "magfit.h"
 #include "service.h"
 #include "site.h"
@@ -34,6 +35,14 @@ typedef struct {
 
 typedef struct {
     double duration_s;        /* collect for this long (live: wall clock; --log: sample time) */
+    double progress_period_s;
+    int max_samples;          /* samples kept for the fit */
+    double rest_max_rate_rad_s; /* still.h max_rate_rad_s: stricter than accel's, or a turn's slow start is rest */
+    gyroscale_settings_t gates;
+} mc_gyro_scale_config_t;
+
+typedef struct {
+    double duration_s;        /* collect for this long (live: wall clock; --log: sample time) */
     bool stop_when_good;      /* live: stop as soon as every gate passes */
     double progress_period_s;
     still_settings_t still;
@@ -47,6 +56,7 @@ typedef struct {
     double input_timeout_s;   /* no input for this long: DEGRADED */
     mc_fit_config_t fit;
     mc_gyro_config_t gyro_bias;
+    mc_gyro_scale_config_t gyro_scale;
     mc_accel_config_t accel;
 } mc_config_t;
 
@@ -81,8 +91,15 @@ void mc_watch_input(mc_t *mc, const char *running_detail);
 
 int mc_fit(mc_t *mc);
 int mc_gyro_bias(mc_t *mc);
+int mc_gyro_scale(mc_t *mc);
 int mc_accel(mc_t *mc);
 int mc_apply(mc_t *mc);
+
+/* A calibration refused: "<what> refused: <why>; nothing written" in the log, the reason on stdout
+ * and STATUS FAILED. Returns 1 (the exit status). */
+int mc_refuse(mc_t *mc, const char *what, const char *why);
+/* Writes c atomically to mc->cal_path and says so on stdout. Returns 0, or 1 with the error logged. */
+int mc_write(mc_t *mc, const calib_t *c);
 
 /* Loads the existing calibration file to update one part of it; a missing file gives an empty
  * calibration, a malformed one is reported and replaced (its old contents stay in the .bak). */

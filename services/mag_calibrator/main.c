@@ -2,6 +2,7 @@
  * applying the calibration.
  *   mag_calibrator fit        collect IMU_RAW while the sensor is turned, fit, gate, write mag_cal.json
  *   mag_calibrator gyro-bias  measure the gyro bias at rest, write it into mag_cal.json
+ *   mag_calibrator gyro-scale the gyro's scale per axis from whole turns between rests, into it too
  *   mag_calibrator accel      average still periods in several orientations, fit, gate, write it too
  *   mag_calibrator apply      IMU_RAW -> calibration -> IMU */
 #include <errno.h>
@@ -38,6 +39,21 @@ static const cfg_field_t GYRO_FIELDS[] = {
     CFG_END,
 };
 
+static const cfg_field_t GYRO_SCALE_FIELDS[] = {
+    CFG_DOUBLE(mc_gyro_scale_config_t, duration_s, "duration_s", 1, 3600, 120, "s",
+               "how long to collect (live, wall clock); Ctrl-C ends the collection early and fits what came"),
+    CFG_DOUBLE(mc_gyro_scale_config_t, progress_period_s, "progress_period_s", 0.1, 60, 1, "s",
+               "period of the progress line on stdout and STATUS"),
+    CFG_INT(mc_gyro_scale_config_t, max_samples, "max_samples", 1000, 10000000, 200000, "",
+            "samples kept for the fit (about 40 bytes each: 200 s at 1 kHz by default); later ones are ignored"),
+    CFG_DOUBLE(mc_gyro_scale_config_t, rest_max_rate_rad_s, "rest_max_rate_rad_s", 0.001, 1, 0.02, "rad/s",
+               "a rest's largest mean rate per axis after the file's bias is removed (the slow start of a turn is "
+               "no rest)"),
+    CFG_OBJECT(mc_gyro_scale_config_t, gates, "gates", gyroscale_settings_fields,
+               "quality gates a calibration must pass"),
+    CFG_END,
+};
+
 static const cfg_field_t ACCEL_FIELDS[] = {
     CFG_DOUBLE(mc_accel_config_t, duration_s, "duration_s", 1, 3600, 300, "s",
                "how long to collect (live, wall clock); Ctrl-C ends the collection early and fits what came"),
@@ -71,6 +87,7 @@ static const cfg_field_t FIELDS[] = {
                "no input for this long: STATUS degraded"),
     CFG_OBJECT(mc_config_t, fit, "fit", FIT_FIELDS, "fit mode"),
     CFG_OBJECT(mc_config_t, gyro_bias, "gyro_bias", GYRO_FIELDS, "gyro-bias mode"),
+    CFG_OBJECT(mc_config_t, gyro_scale, "gyro_scale", GYRO_SCALE_FIELDS, "gyro-scale mode"),
     CFG_OBJECT(mc_config_t, accel, "accel", ACCEL_FIELDS, "accel mode"),
     CFG_END,
 };
@@ -80,9 +97,9 @@ static mc_t MC = {.duration_s = -1};
 static const service_option_t OPTIONS[] = {
     {"log", true, "FILE", "read IMU_RAW from an LCM log (as fast as possible) instead of the bus"},
     {"log-out", true, "FILE", "apply --log: write the log with the calibrated IMU added here"},
-    {"duration", true, "S", "fit, gyro-bias, accel: collect for S seconds (overrides the config)"},
+    {"duration", true, "S", "fit, gyro-bias, gyro-scale, accel: collect for S seconds (overrides the config)"},
     {"output", true, "FILE", "calibration file to write or apply (overrides the config)"},
-    {"dry-run", false, NULL, "fit, gyro-bias, accel: report and gate, but write nothing"},
+    {"dry-run", false, NULL, "fit, gyro-bias, gyro-scale, accel: report and gate, but write nothing"},
     {NULL, false, NULL, NULL},
 };
 
@@ -123,7 +140,7 @@ int main(int argc, char **argv)
         .name = "mag_calibrator",
         .summary = "magnetometer hard/soft-iron calibration, gyro bias at rest, accelerometer offset/scale, and "
                    "applying them",
-        .usage_args = "fit|gyro-bias|accel|apply",
+        .usage_args = "fit|gyro-bias|gyro-scale|accel|apply",
         .epilog =
             "fit        turn the sensor slowly through every orientation while it collects (progress on stdout\n"
             "           and STATUS: samples, coverage of the sphere of directions, field, fit error); fits an\n"
@@ -132,6 +149,11 @@ int main(int argc, char **argv)
             "           not and writes nothing (exit 1).\n"
             "gyro-bias  keep the sensor still for duration_s: gyro bias and noise into the calibration file;\n"
             "           refused (exit 1) if the sensor moved.\n"
+            "gyro-scale rest 2-3 s, turn the sensor one or more whole turns about one of its axes, rest, and so\n"
+            "           on for each axis; the turns between rests, against the gravity and field directions at the\n"
+            "           rests, give the gyro's scale per axis (run gyro-bias and fit first: their parts are applied\n"
+            "           to the input). Gated (turns per axis, misfit, standard error) and added to the file, or\n"
+            "           refused with the reason (exit 1).\n"
             "accel      hold the sensor still for 2-3 s in each of several orientations (at least the six faces;\n"
             "           more, some on an edge or a corner, also give the cross-axis terms); each still period is\n"
             "           averaged (progress: orientations, sides still missing); fits offset + scale/cross-axis so\n"
@@ -149,14 +171,15 @@ int main(int argc, char **argv)
         .validate = validate,
     };
     service_start(argc, argv, &desc, &MC.ctx);
-    if (MC.ctx.argc < 1) service_usage_error("expected a mode: fit, gyro-bias, accel or apply");
+    if (MC.ctx.argc < 1) service_usage_error("expected a mode: fit, gyro-bias, gyro-scale, accel or apply");
     const char *mode = MC.ctx.argv[0];
     int (*run)(mc_t *) = !strcmp(mode, "fit")         ? mc_fit
                        : !strcmp(mode, "gyro-bias") ? mc_gyro_bias
+                       : !strcmp(mode, "gyro-scale") ? mc_gyro_scale
                        : !strcmp(mode, "accel")     ? mc_accel
                        : !strcmp(mode, "apply")     ? mc_apply
                                                     : NULL;
-    if (!run) service_usage_error("unknown mode \"%s\" (expected fit, gyro-bias, accel or apply)", mode);
+    if (!run) service_usage_error("unknown mode \"%s\" (expected fit, gyro-bias, gyro-scale, accel or apply)", mode);
     if ((run == mc_apply && MC.log_path) != (MC.log_out != NULL))
         service_usage_error("apply --log IN needs --log-out OUT (and --log-out needs apply --log)");
 

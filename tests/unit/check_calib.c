@@ -88,6 +88,19 @@ START_TEST(written_files_load_back)
     ck_assert_int_eq(h.accel_orientations, 20);
     ck_near(h.gyro_bias_rad_s[0], 0.01234568, 1e-12);
     ck_near(h.hard_iron_ut[2], 101.25, 1e-12);
+    ck_assert(!calib_has_gyro_scale(&h));
+    /* the gyro scale part, written and read back next to the rest */
+    h.gyro_scale[0] = 0.995024876, h.gyro_scale[1] = 1.008064516, h.gyro_scale[2] = 0.990099;
+    h.n_gyro_scale = 3;
+    h.gyro_scale_residual_deg = 0.123456;
+    snprintf(h.gyro_scale_time, sizeof h.gyro_scale_time, "2026-12-13T20:00:00Z");
+    ck_assert_int_eq(calib_write(path, &h, err, sizeof err), 0);
+    calib_t k;
+    ck_assert_msg(calib_load(path, &k, &e) == 0, "%s", e.msg);
+    ck_assert(calib_has_gyro_scale(&k) && calib_has_accel(&k) && calib_has_mag(&k));
+    ck_near(k.gyro_scale[1], 1.0080645, 1e-12);
+    ck_near(k.gyro_scale_residual_deg, 0.1235, 1e-12);
+    ck_assert_str_eq(k.gyro_scale_time, "2026-12-13T20:00:00Z");
 }
 END_TEST
 
@@ -109,6 +122,7 @@ START_TEST(bad_files_name_the_key)
          "$.soft_iron: not a symmetric positive-definite matrix"},
         {"{\"hard_iron_ut\": [1, 2], \"soft_iron\": [1, 0, 0, 0, 1, 0, 0, 0, 1]}", "$.hard_iron_ut: array has 2 elements"},
         {"{\"gyro_bias\": [0, 0, 0]}", "$.gyro_bias: unknown key"},
+        {"{\"gyro_scale\": [1, 1, 3]}", "$.gyro_scale[2]: 3 is out of range (expected a number in [0.5, 2])"},
         {"{\"accel_offset_m_s2\": [0.1, 0.2, 0.3]}", "$.accel_correction: missing"},
         {"{\"accel_correction\": [1, 0, 0, 0, 1, 0, 0, 0, 1]}", "$.accel_offset_m_s2: missing"},
         {"{\"accel_offset_m_s2\": [0, 0, 0], \"accel_correction\": [1, 0.1, 0, 0, 1, 0, 0, 0, 1]}",
@@ -150,6 +164,15 @@ START_TEST(apply_corrects_and_flags)
     ck_near(nomag.gyro[2], 0.27, 1e-15);
     ck_assert(nomag.flags & AHRSLAB_IMU_T_FLAG_CALIBRATED);
     ck_near(nomag.accel[0], 0, 0); /* no accelerometer part: left alone */
+
+    /* gyro scale: gyro_cal = scale (gyro - bias), per axis */
+    c.gyro_scale[0] = 0.99, c.gyro_scale[1] = 1.01, c.gyro_scale[2] = 1.0;
+    c.n_gyro_scale = 3;
+    ahrslab_imu_t sc = {.gyro = {0.1, 0.2, 0.3}};
+    calib_apply(&c, &sc);
+    ck_near(sc.gyro[0], 0.99 * 0.09, 1e-15);
+    ck_near(sc.gyro[1], 1.01 * 0.18, 1e-15);
+    ck_near(sc.gyro[2], 0.27, 1e-15);
 
     /* the accelerometer alone: accel_cal = A (accel - b), and the flag */
     calib_t acc;
