@@ -24,6 +24,9 @@ const cfg_field_t calib_fields[] = {
     CFG_DOUBLE(calib_t, coverage_pct, "coverage_pct", 0, 100, 0, "%", "sphere coverage of the fit (information)"),
     CFG_INT(calib_t, n_samples, "n_samples", 0, 100000000, 0, "", "samples in the fit (information)"),
     CFG_STRING(calib_t, mag_time, "mag_time", "", "when the fit was made, UTC (information)"),
+    CFG_VEC_N(calib_t, mag_alignment, n_mag_align, "mag_alignment", 9, -1, 1, "",
+              "rotation from the magnetometer's axes onto the accelerometer's, 3x3 row-major (mag_calibrator accel)"),
+    CFG_DOUBLE(calib_t, mag_alignment_deg, "mag_alignment_deg", 0, 180, 0, "deg", "its angle (information)"),
     CFG_VEC_N(calib_t, gyro_bias_rad_s, n_bias, "gyro_bias_rad_s", 3, -10, 10, "rad/s",
               "gyro bias, subtracted from every gyro sample"),
     CFG_VEC_N(calib_t, gyro_noise_rad_s, n_noise, "gyro_noise_rad_s", 3, 0, 10, "rad/s",
@@ -103,10 +106,33 @@ static int check_pair(const char *path, int n_vec, int n_mat, const char *vec_ke
     return 0;
 }
 
+/* a rotation: R^T R = I and det R = +1, to the precision of the file */
+static int check_rotation(const char *path, const calib_t *c, cfg_error_t *err)
+{
+    if (!c->n_mag_align) return 0;
+    if (!calib_has_mag(c)) {
+        snprintf(err->msg, sizeof err->msg, "%s: $.mag_alignment: without hard_iron_ut and soft_iron (it aligns their "
+                 "result)", path);
+        return -EINVAL;
+    }
+    double rtr[9];
+    la_mul_atb(3, 3, 3, c->mag_alignment, c->mag_alignment, rtr);
+    bool ok = la_det(3, c->mag_alignment) > 0;
+    for (int i = 0; i < 9; i++) ok = ok && fabs(rtr[i] - (i % 4 == 0)) <= 1e-5;
+    if (!ok) {
+        snprintf(err->msg, sizeof err->msg, "%s: $.mag_alignment: not a rotation matrix (expected the output of "
+                 "mag_calibrator accel)", path);
+        return -EINVAL;
+    }
+    return 0;
+}
+
 int calib_load(const char *path, calib_t *c, cfg_error_t *err)
 {
     calib_init(c);
     int ret = cfg_load(path, calib_fields, c, err);
+    if (ret < 0) return ret;
+    ret = check_rotation(path, c, err);
     if (ret < 0) return ret;
     ret = check_pair(path, c->n_hard, c->n_soft, "hard_iron_ut", "soft_iron", c->soft_iron, "fit", err);
     if (ret < 0) return ret;
@@ -130,7 +156,7 @@ int calib_write(const char *path, const calib_t *c, char *err, size_t errlen)
     cJSON *o = cJSON_CreateObject();
     if (!o) return -ENOMEM;
     cJSON_AddStringToObject(o, "_comment",
-                            "written by mag_calibrator: mag_cal = soft_iron (mag - hard_iron_ut), gyro_cal = gyro_scale "
+                            "written by mag_calibrator: mag_cal = mag_alignment soft_iron (mag - hard_iron_ut), gyro_cal = gyro_scale "
                             "(gyro - gyro_bias_rad_s) per axis, accel_cal = accel_correction (accel - accel_offset_m_s2); the previous "
                             "version is in the .bak file");
     if (calib_has_mag(c)) {
@@ -142,6 +168,10 @@ int calib_write(const char *path, const calib_t *c, char *err, size_t errlen)
         add_num(o, "coverage_pct", c->coverage_pct, 1e1);
         cJSON_AddNumberToObject(o, "n_samples", c->n_samples);
         cJSON_AddStringToObject(o, "mag_time", c->mag_time);
+        if (c->n_mag_align) {
+            add_vec(o, "mag_alignment", c->mag_alignment, 9, 1e8);
+            add_num(o, "mag_alignment_deg", c->mag_alignment_deg, 1e4);
+        }
     }
     if (calib_has_gyro(c)) {
         add_vec(o, "gyro_bias_rad_s", c->gyro_bias_rad_s, 3, 1e8);
@@ -184,6 +214,11 @@ void calib_apply(const calib_t *c, ahrslab_imu_t *m)
 {
     if (calib_has_mag(c) && m->mag_valid) {
         vec3_t v = magfit_correct(c->soft_iron, vec3_from_array(c->hard_iron_ut), vec3_from_array(m->mag));
+        if (c->n_mag_align) {
+            const double *r = c->mag_alignment;
+            v = vec3_make(r[0] * v.x + r[1] * v.y + r[2] * v.z, r[3] * v.x + r[4] * v.y + r[5] * v.z,
+                          r[6] * v.x + r[7] * v.y + r[8] * v.z);
+        }
         vec3_to_array(v, m->mag);
     }
     if (calib_has_gyro(c))

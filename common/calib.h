@@ -4,14 +4,14 @@
  *
  *   {"hard_iron_ut": [bx, by, bz], "soft_iron": [9 numbers, row-major],
  *    "field_ut": F, "expected_field_ut": F_wmm, "fit_error_pct": e, "coverage_pct": c, "n_samples": n,
- *    "mag_time": "2026-03-01T10:00:00Z",
+ *    "mag_time": "2026-03-01T10:00:00Z", "mag_alignment": [9 numbers, row-major], "mag_alignment_deg": a,
  *    "gyro_bias_rad_s": [3], "gyro_noise_rad_s": [3], "gyro_temperature_c": t, "gyro_samples": n,
  *    "gyro_time": "...",
  *    "gyro_scale": [3], "gyro_scale_residual_deg": r, "gyro_scale_turns": [3], "gyro_scale_time": "...",
  *    "accel_offset_m_s2": [3], "accel_correction": [9 numbers, row-major], "accel_model": "full",
  *    "accel_gravity_m_s2": g, "accel_residual_m_s2": r, "accel_orientations": n, "accel_time": "..."}
  *
- * Any part may be absent. Applied: mag_cal = soft_iron (mag_raw - hard_iron), gyro_cal = gyro_scale
+ * Any part may be absent. Applied: mag_cal = mag_alignment soft_iron (mag_raw - hard_iron), gyro_cal = gyro_scale
  * (gyro - gyro_bias) per axis, accel_cal = accel_correction (accel - accel_offset). The file is read through
  * common/config (errors name the file and key) and written atomically with the previous version kept
  * as <file>.bak. */
@@ -31,6 +31,9 @@ typedef struct {
     double field_ut, expected_field_ut, fit_error_pct, coverage_pct;
     int n_samples;
     char mag_time[32];           /* UTC, ISO 8601 */
+    int n_mag_align;             /* 9 with an alignment (mag_calibrator accel), 0 without */
+    double mag_alignment[9];     /* rotation from the magnetometer's axes onto the accelerometer's, row-major */
+    double mag_alignment_deg;    /* its angle (information) */
 
     int n_bias, n_noise;         /* 3 with a gyro part (noise optional), 0 without */
     double gyro_bias_rad_s[3];

@@ -70,6 +70,6 @@ step gyro-bias "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/r
 step accel "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/poses.lcm" accel
 step gyro-scale "$BUILD/bin/mag_calibrator" --config "$tmp/mc.json" --log "$tmp/turns.lcm" gyro-scale
 rm -f "$out.bak"
-grep -E "hard iron|soft iron|gyro bias|gyro scale|accelerometer calibration|offset|scale error|residual|misfit|accepted" \
+grep -E "hard iron|soft iron|gyro bias|gyro scale|accelerometer calibration|magnetometer alignment|offset|scale error|residual|misfit|accepted" \
     "$tmp/fit.out" "$tmp/gyro-bias.out" "$tmp/accel.out" "$tmp/gyro-scale.out" | sed 's/^[^:]*://'
 echo "sim_calibration.sh: wrote $out"

@@ -1,7 +1,9 @@
 /* mag_calibrator accel: the accelerometer's offset and scale/cross-axis from still periods in several
- * orientations, into the calibration file. */
+ * orientations, into the calibration file; from the field in the same periods also the
+ * magnetometer's alignment to the accelerometer (magalign.h). */
 #include <math.h>
 #include <stdio.h>
+#include <string.h>
 
 #include "log.h"
 #include "mag_calibrator.h"
@@ -9,6 +11,7 @@
 
 #define MAX_POINTS 1000
 #define MG_M_S2 9.80665e-3
+#define MAG_RING 16384 /* field readings kept until their still period is known: minutes at 100 Hz */
 
 typedef struct {
     const mc_accel_config_t *cfg;
@@ -16,6 +19,14 @@ typedef struct {
     vec3_t pts[MAX_POINTS];  /* the mean reading of each still period */
     double t_s[MAX_POINTS];  /* its middle, s since the first sample */
     int n, checked_n;
+    calib_t mag_cal;         /* the file's magnetometer part (without an old alignment) */
+    vec3_t field[MAX_POINTS]; /* the mean calibrated field of each still period, when has_field */
+    bool has_field[MAX_POINTS];
+    struct {
+        int64_t utime;
+        vec3_t ut;
+    } ring[MAG_RING];
+    int ring_n;               /* readings written so far (the ring holds the last MAG_RING) */
     long bad, full;
     int64_t t0;
     bool started;
@@ -42,6 +53,14 @@ static void take(accel_run_t *a, const still_period_t *p)
     int before = accelfit_orientations(a->pts, a->n, a->cfg->gates.min_separation_deg);
     a->pts[a->n] = p->accel_m_s2;
     a->t_s[a->n] = ((p->start_utime + p->end_utime) / 2 - a->t0) * 1e-6;
+    vec3_t sum = vec3_make(0, 0, 0);
+    for (int k = a->ring_n - 1; k >= 0 && k >= a->ring_n - MAG_RING; k--) {
+        int64_t t = a->ring[k % MAG_RING].utime;
+        if (t < p->start_utime) break;
+        if (t <= p->end_utime) sum = vec3_add(sum, a->ring[k % MAG_RING].ut);
+    }
+    a->has_field[a->n] = vec3_norm(sum) > 0;
+    a->field[a->n] = sum;
     a->n++;
     int now = accelfit_orientations(a->pts, a->n, a->cfg->gates.min_separation_deg);
     char side[32];
@@ -60,6 +79,13 @@ static bool on_sample(mc_t *mc, const ahrslab_imu_t *m, void *user)
         a->started = true;
     }
     a->elapsed_s = (m->utime - a->t0) * 1e-6;
+    if (m->mag_valid && calib_has_mag(&a->mag_cal)) {
+        ahrslab_imu_t c = *m;
+        calib_apply(&a->mag_cal, &c);
+        a->ring[a->ring_n % MAG_RING].utime = m->utime;
+        a->ring[a->ring_n % MAG_RING].ut = vec3_from_array(c.mag);
+        a->ring_n++;
+    }
     still_period_t p;
     int ret = still_add(&a->still, m->utime, vec3_from_array(m->gyro), vec3_from_array(m->accel), &p);
     if (ret < 0) a->bad++;
@@ -135,10 +161,46 @@ static void report(const accel_run_t *a, const accelfit_result_t *r)
     printf("  noise gain  %9.2f (largest, the %s)\n", r->noise_gain, r->worst_unknown);
 }
 
-static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r)
+/* The magnetometer's alignment from the still periods' gravity (calibrated with r) and field; 0 with
+ * *al filled, else 1 with the reason said (the accelerometer part is written all the same). */
+static int align(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r, magalign_result_t *al)
+{
+    if (!calib_has_mag(&a->mag_cal)) {
+        printf("magnetometer alignment: not made: no magnetometer calibration in %s (run mag_calibrator fit first)\n",
+               mc->cal_path);
+        return 1;
+    }
+    static vec3_t up[MAX_POINTS], field[MAX_POINTS];
+    int n = 0;
+    for (int i = 0; i < a->n; i++)
+        if (a->has_field[i]) {
+            up[n] = magfit_correct(r->correction, r->offset_m_s2, a->pts[i]);
+            field[n++] = a->field[i];
+        }
+    char why[512];
+    int ret = magalign_fit(up, field, n, &a->cfg->mag_alignment, al, why, sizeof why);
+    printf("magnetometer alignment from %d still periods: %.3f deg (rotation %+.3f %+.3f %+.3f deg, standard error "
+           "%.3f %.3f %.3f); gravity-field angle spread %.3f -> %.3f deg RMS, dip %.2f deg\n",
+           n, al->angle_deg, al->rotvec_deg.x, al->rotvec_deg.y, al->rotvec_deg.z, al->sigma_deg.x, al->sigma_deg.y,
+           al->sigma_deg.z, al->residual_before_deg, al->residual_deg, al->dip_deg);
+    if (ret < 0) {
+        if (strncmp(why, "aligned already", 15)) log_warn("magnetometer alignment not written: %s", why);
+        printf("magnetometer alignment: not written: %s\n", why);
+        return 1;
+    }
+    return 0;
+}
+
+/* al: the alignment to write, or NULL */
+static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r, const magalign_result_t *al)
 {
     calib_t c;
     mc_load_existing(mc->cal_path, &c); /* keeps the magnetometer and gyro parts */
+    if (al && calib_has_mag(&c)) {
+        memcpy(c.mag_alignment, al->r, sizeof c.mag_alignment);
+        c.n_mag_align = 9;
+        c.mag_alignment_deg = al->angle_deg;
+    }
     calib_set_accel(&c, r->offset_m_s2, r->correction);
     snprintf(c.accel_model, sizeof c.accel_model, "%s", accelfit_model_names[r->model]);
     c.accel_gravity_m_s2 = a->cfg->fit.gravity_m_s2;
@@ -152,6 +214,9 @@ int mc_accel(mc_t *mc)
 {
     static accel_run_t a; /* 32 kB of points: not on the stack */
     a = (accel_run_t){.cfg = &mc->cfg.accel};
+    mc_load_existing(mc->cal_path, &a.mag_cal);
+    a.mag_cal.n_bias = a.mag_cal.n_gyro_scale = a.mag_cal.n_accel_offset = a.mag_cal.n_accel_corr = 0;
+    a.mag_cal.n_mag_align = 0; /* the whole alignment is fitted, not what an older one left */
     still_init(&a.still, &a.cfg->still);
     setvbuf(stdout, NULL, _IOLBF, 0);
     double duration = mc->duration_s > 0 ? mc->duration_s : a.cfg->duration_s;
@@ -182,9 +247,11 @@ int mc_accel(mc_t *mc)
     if (accelfit_fit(a.pts, a.n, &a.cfg->fit, &r, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);
     report(&a, &r);
     if (accelfit_check(&r, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);
+    magalign_result_t al;
+    bool aligned = align(mc, &a, &r, &al) == 0;
     if (mc->dry_run) {
         printf("passed every gate; not written (--dry-run)\n");
         return 0;
     }
-    return write_calibration(mc, &a, &r);
+    return write_calibration(mc, &a, &r, aligned ? &al : NULL);
 }

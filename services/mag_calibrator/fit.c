@@ -160,6 +160,11 @@ static int write_calibration(mc_t *mc, const fit_t *f)
 {
     calib_t c;
     mc_load_existing(mc->cal_path, &c); /* keeps the gyro part */
+    if (c.n_mag_align) {
+        /* it aligned the old correction's output, not this one's */
+        printf("the magnetometer alignment of the previous calibration is dropped: run mag_calibrator accel again\n");
+        c.n_mag_align = 0;
+    }
     calib_set_mag(&c, f->fit.hard_iron_ut, f->fit.soft_iron);
     c.field_ut = f->fit.field_ut;
     c.expected_field_ut = mc->have_site ? mc->site.field_ut : 0;

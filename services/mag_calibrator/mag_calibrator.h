@@ -11,6 +11,7 @@
 #include "calib.h"
 #include "gyrobias.h"
 #include "gyroscale.h"
+#include "magalign.h"
 #include "magfit.h"
 #include "service.h"
 #include "site.h"
@@ -48,6 +49,7 @@ typedef struct {
     still_settings_t still;
     accelfit_settings_t fit;  /* gravity_m_s2, model, max_noise_gain: flat keys of the accel object */
     accelfit_gates_t gates;
+    magalign_settings_t mag_alignment;
 } mc_accel_config_t;
 
 typedef struct {

@@ -71,6 +71,9 @@ static const cfg_field_t ACCEL_FIELDS[] = {
                "not determined by the orientations"),
     CFG_OBJECT(mc_accel_config_t, still, "still", still_settings_fields, "what counts as holding the sensor still"),
     CFG_OBJECT(mc_accel_config_t, gates, "gates", accelfit_gates_fields, "quality gates a calibration must pass"),
+    CFG_OBJECT(mc_accel_config_t, mag_alignment, "mag_alignment", magalign_settings_fields,
+               "gates of the magnetometer's alignment to the accelerometer, fitted from the same still periods (a "
+               "failed one is not written; the accelerometer part is)"),
     CFG_END,
 };
 

@@ -8,6 +8,7 @@
 #  3. turns about z only: refused with the axes that lack rotation, nothing written;
 #  4. a gate out of range in the config exits 2 naming the key.
 . "$(dirname "$0")/../lib/harness.sh"
+. "$(dirname "$0")/mc_lib.sh"
 MC=$H_BIN/mag_calibrator
 cd "$H_TMP" || exit 1
 
@@ -59,25 +60,7 @@ for k in ("hard_iron_ut", "soft_iron", "gyro_bias_rad_s", "accel_offset_m_s2", "
 EOF
 
 # 2. the estimators with and without it
-score() { # score CAL TAG: apply CAL to run.lcm, evaluate the three estimators into TAG.json
-    echo "{\"calibration_file\": \"$1\", \"site_file\": \"\"}" >apply.json
-    "$MC" --config apply.json --log run.lcm --log-out "$2.lcm" apply >/dev/null 2>&1 || h_fail "apply $1"
-    "$H_BIN/evaluate" --log "$2.lcm" --config "$H_ROOT/config/estimators/ekf.json" \
-        --config "$H_ROOT/config/estimators/complementary.json" --config "$H_ROOT/config/estimators/kalman.json" \
-        --summary "$2.json" --quiet || h_fail "evaluate $2"
-}
-score before.json without
-score cal.json with
-python3 - <<'EOF' || h_fail "the gyro scale did not help the estimators"
-import json
-a, b = json.load(open("without.json"))["algorithms"], json.load(open("with.json"))["algorithms"]
-for n in a:
-    x, y = a[n]["total"]["rmse_deg"], b[n]["total"]["rmse_deg"]
-    print("%-14s total RMSE %.3f -> %.3f deg" % (n, x, y))
-    assert y < x, n
-    if n != "ekf":
-        assert y < x - 0.3, n
-EOF
+mc_gain run.lcm before.json cal.json 0.3 0
 
 # 3. refused, nothing written
 sums() { sha256sum cal.json cal.json.bak; }

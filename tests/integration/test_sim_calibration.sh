@@ -9,7 +9,7 @@ python3 - "$H_ROOT/config/sim_mag_cal.json" "$H_TMP/cal.json" <<'PY' ||
 import json, sys
 old, new = (json.load(open(f)) for f in sys.argv[1:])
 for k, tol in (("hard_iron_ut", 0.01), ("soft_iron", 1e-5), ("gyro_bias_rad_s", 1e-6), ("accel_offset_m_s2", 1e-5),
-               ("accel_correction", 1e-6), ("gyro_scale", 1e-6)):
+               ("accel_correction", 1e-6), ("gyro_scale", 1e-6), ("mag_alignment", 1e-6)):
     d = max(abs(a - b) for a, b in zip(old[k], new[k]))
     assert d <= tol, "%s differs by %g: %s now, %s committed" % (k, d, new[k], old[k])
 PY

@@ -122,6 +122,11 @@ START_TEST(bad_files_name_the_key)
          "$.soft_iron: not a symmetric positive-definite matrix"},
         {"{\"hard_iron_ut\": [1, 2], \"soft_iron\": [1, 0, 0, 0, 1, 0, 0, 0, 1]}", "$.hard_iron_ut: array has 2 elements"},
         {"{\"gyro_bias\": [0, 0, 0]}", "$.gyro_bias: unknown key"},
+        {"{\"hard_iron_ut\": [1, 2, 3], \"soft_iron\": [1, 0, 0, 0, 1, 0, 0, 0, 1], \"mag_alignment\": [1, 0, 0, 0, 1, 0, 0, 0, -1]}",
+         "$.mag_alignment: not a rotation matrix (expected the output of mag_calibrator accel)"},
+        {"{\"hard_iron_ut\": [1, 2, 3], \"soft_iron\": [1, 0, 0, 0, 1, 0, 0, 0, 1], \"mag_alignment\": [1, 0.1, 0, 0, 1, 0, 0, 0, 1]}",
+         "$.mag_alignment: not a rotation matrix"},
+        {"{\"mag_alignment\": [1, 0, 0, 0, 1, 0, 0, 0, 1]}", "$.mag_alignment: without hard_iron_ut and soft_iron"},
         {"{\"gyro_scale\": [1, 1, 3]}", "$.gyro_scale[2]: 3 is out of range (expected a number in [0.5, 2])"},
         {"{\"accel_offset_m_s2\": [0.1, 0.2, 0.3]}", "$.accel_correction: missing"},
         {"{\"accel_correction\": [1, 0, 0, 0, 1, 0, 0, 0, 1]}", "$.accel_offset_m_s2: missing"},
@@ -164,6 +169,18 @@ START_TEST(apply_corrects_and_flags)
     ck_near(nomag.gyro[2], 0.27, 1e-15);
     ck_assert(nomag.flags & AHRSLAB_IMU_T_FLAG_CALIBRATED);
     ck_near(nomag.accel[0], 0, 0); /* no accelerometer part: left alone */
+
+    /* the alignment rotates the corrected field: mag_cal = R W (mag - b); here R is 90 deg about z */
+    calib_t al = c;
+    static const double RZ[9] = {0, -1, 0, 1, 0, 0, 0, 0, 1};
+    memcpy(al.mag_alignment, RZ, sizeof RZ);
+    al.n_mag_align = 9;
+    ahrslab_imu_t ma = {.mag = {10, 20, 30}, .mag_valid = true}, mw = ma;
+    calib_apply(&al, &ma);
+    calib_apply(&c, &mw);
+    ck_near(ma.mag[0], -mw.mag[1], 1e-12);
+    ck_near(ma.mag[1], mw.mag[0], 1e-12);
+    ck_near(ma.mag[2], mw.mag[2], 1e-12);
 
     /* gyro scale: gyro_cal = scale (gyro - bias), per axis */
     c.gyro_scale[0] = 0.99, c.gyro_scale[1] = 1.01, c.gyro_scale[2] = 1.0;
