@@ -161,8 +161,9 @@ static void report(const accel_run_t *a, const accelfit_result_t *r)
     printf("  noise gain  %9.2f (largest, the %s)\n", r->noise_gain, r->worst_unknown);
 }
 
-/* The magnetometer's alignment from the still periods' gravity (calibrated with r) and field; 0 with
- * *al filled, else 1 with the reason said (the accelerometer part is written all the same). */
+/* The magnetometer's alignment from the still periods' gravity (calibrated with r) and field: 0 with
+ * *al filled; 2 when it is aligned already (an older alignment goes); else 1, the reason said (an older
+ * alignment stays). The accelerometer part is written either way. */
 static int align(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r, magalign_result_t *al)
 {
     if (!calib_has_mag(&a->mag_cal)) {
@@ -184,22 +185,28 @@ static int align(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r, mag
            n, al->angle_deg, al->rotvec_deg.x, al->rotvec_deg.y, al->rotvec_deg.z, al->sigma_deg.x, al->sigma_deg.y,
            al->sigma_deg.z, al->residual_before_deg, al->residual_deg, al->dip_deg);
     if (ret < 0) {
-        if (strncmp(why, "aligned already", 15)) log_warn("magnetometer alignment not written: %s", why);
+        bool aligned = !strncmp(why, "aligned already", 15);
+        if (!aligned) log_warn("magnetometer alignment not written: %s", why);
         printf("magnetometer alignment: not written: %s\n", why);
-        return 1;
+        return aligned ? 2 : 1;
     }
     return 0;
 }
 
-/* al: the alignment to write, or NULL */
-static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r, const magalign_result_t *al)
+/* aligned: align()'s result, with al */
+static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_result_t *r, int aligned,
+                             const magalign_result_t *al)
 {
     calib_t c;
     mc_load_existing(mc->cal_path, &c); /* keeps the magnetometer and gyro parts */
-    if (al && calib_has_mag(&c)) {
+    if (aligned == 0 && calib_has_mag(&c)) {
         memcpy(c.mag_alignment, al->r, sizeof c.mag_alignment);
         c.n_mag_align = 9;
         c.mag_alignment_deg = al->angle_deg;
+    } else if (c.n_mag_align) {
+        printf("magnetometer alignment: the previous one (%.3f deg) is %s\n", c.mag_alignment_deg,
+               aligned == 2 ? "dropped" : "kept");
+        if (aligned == 2) c.n_mag_align = 0;
     }
     calib_set_accel(&c, r->offset_m_s2, r->correction);
     snprintf(c.accel_model, sizeof c.accel_model, "%s", accelfit_model_names[r->model]);
@@ -212,7 +219,7 @@ static int write_calibration(mc_t *mc, const accel_run_t *a, const accelfit_resu
 
 int mc_accel(mc_t *mc)
 {
-    static accel_run_t a; /* 32 kB of points: not on the stack */
+    static accel_run_t a; /* 600 kB of points and field readings: not on the stack */
     a = (accel_run_t){.cfg = &mc->cfg.accel};
     mc_load_existing(mc->cal_path, &a.mag_cal);
     a.mag_cal.n_bias = a.mag_cal.n_gyro_scale = a.mag_cal.n_accel_offset = a.mag_cal.n_accel_corr = 0;
@@ -248,10 +255,10 @@ int mc_accel(mc_t *mc)
     report(&a, &r);
     if (accelfit_check(&r, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);
     magalign_result_t al;
-    bool aligned = align(mc, &a, &r, &al) == 0;
+    int aligned = align(mc, &a, &r, &al);
     if (mc->dry_run) {
         printf("passed every gate; not written (--dry-run)\n");
         return 0;
     }
-    return write_calibration(mc, &a, &r, aligned ? &al : NULL);
+    return write_calibration(mc, &a, &r, aligned, &al);
 }

@@ -8,7 +8,8 @@
 #     1 deg without the alignment;
 #  3. the estimators' error on the default 20 s run drops with it;
 #  4. without a magnetometer part accel still calibrates the accelerometer and says why it aligns
-#     nothing; a new fit drops an old alignment (it aligned the old correction).
+#     nothing; a new fit drops an old alignment (it aligned the old correction);
+#  5. a sensor without a misalignment: "aligned already", and an old alignment in the file is dropped.
 . "$(dirname "$0")/../lib/harness.sh"
 . "$(dirname "$0")/mc_lib.sh"
 MC=$H_BIN/mag_calibrator
@@ -28,8 +29,11 @@ tumble = {"initial_rpy_deg": [0, 0, 0], "segments": [
     {"kind": "turn", "axis": "yaw", "amplitude_deg": 1800, "duration_s": 37, "with_previous": True}]}
 for name, motion in (("poses", poses), ("tumble", tumble), ("run", base["motion"])):
     json.dump(dict(base, motion=motion, site=sys.argv[2]), open(name + ".json", "w"))
+    aligned = dict(base, motion=motion, site=sys.argv[2])
+    aligned["mag"] = dict(base["mag"], misalignment_deg=[0, 0, 0])
+    json.dump(aligned, open(name + "_aligned.json", "w"))
 EOF
-for spec in poses:96 tumble:40 run:20; do
+for spec in poses:96 tumble:40 run:20 poses_aligned:96 tumble_aligned:40; do
     "$H_BIN/platform_sim" --config "${spec%%:*}.json" --log "${spec%%:*}.lcm" --duration "${spec#*:}" >/dev/null 2>&1 ||
         h_fail "platform_sim ${spec%%:*}"
 done
@@ -127,4 +131,20 @@ grep -q accel_offset_m_s2 nomag.json || h_fail "the accelerometer part was not w
 grep -q "the magnetometer alignment of the previous calibration is dropped: run mag_calibrator accel again" fit.out ||
     h_fail "fit: $(tail -3 fit.out)"
 grep -q '"mag_alignment"' cal.json && h_fail "the new fit kept the old alignment"
+
+# 5.
+echo '{"calibration_file": "al.json", "site_file": ""}' >al_mc.json
+"$MC" --config al_mc.json --log tumble_aligned.lcm fit >al_fit.out 2>&1 || h_fail "fit: $(tail -3 al_fit.out)"
+python3 - <<'EOF' || h_fail "al.json"
+import json
+c, old = json.load(open("al.json")), json.load(open("cal.json.bak"))
+c["mag_alignment"], c["mag_alignment_deg"] = old["mag_alignment"], old["mag_alignment_deg"]
+json.dump(c, open("al.json", "w"))
+EOF
+"$MC" --config al_mc.json --log poses_aligned.lcm accel >al.out 2>&1 || h_fail "accel: $(tail -3 al.out)"
+grep "magnetometer alignment" al.out
+grep -q "magnetometer alignment: not written: aligned already: the rotation" al.out || h_fail "$(grep alignment al.out)"
+grep -q "magnetometer alignment: the previous one (1.10[0-9] deg) is dropped" al.out || h_fail "$(grep alignment al.out)"
+grep -q '"mag_alignment"' al.json && h_fail "the old alignment was kept"
+grep -q "warning" al.out && h_fail "a warning for a sensor that needs no alignment: $(grep warning al.out)"
 h_pass
