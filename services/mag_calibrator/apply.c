@@ -24,12 +24,12 @@ typedef struct {
 static void describe(apply_t *a, const char *source)
 {
     const calib_t *c = &a->cal;
-    char parts[80] = "";
+    char parts[100] = "";
     size_t len = 0;
     const struct {
         bool has;
         const char *name;
-    } part[] = {{calib_has_mag(c), "hard/soft iron"}, {calib_has_gyro(c), "gyro bias"},
+    } part[] = {{calib_has_mag(c), "hard/soft iron"}, {c->n_mag_align > 0, "mag alignment"}, {calib_has_gyro(c), "gyro bias"},
                 {calib_has_gyro_scale(c), "gyro scale"}, {calib_has_accel(c), "accel offset/scale"}};
     for (size_t i = 0; i < sizeof part / sizeof part[0]; i++)
         if (part[i].has)

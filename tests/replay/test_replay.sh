@@ -50,9 +50,9 @@ for a in algs:
 PY
 }
 
-# the simulator's default sensor with its calibration (magnetometer, gyro bias and scale, accelerometer)
+# the simulator's default sensor with its calibration (magnetometer and its alignment, gyro bias and scale, accelerometer)
 replay sim "$H_ROOT/tests/logs/sim_short.lcm" "$C/mag_calibrator_sim.json" 2
-grep -q "calibrated (hard/soft iron, gyro bias, gyro scale, accel offset/scale) from .*sim_mag_cal.json" "$H_TMP/sim/logs/mag_calibrator.log" ||
+grep -q "calibrated (hard/soft iron, mag alignment, gyro bias, gyro scale, accel offset/scale) from .*sim_mag_cal.json" "$H_TMP/sim/logs/mag_calibrator.log" ||
     h_fail "sim: mag_calibrator did not apply the simulator's calibration"
 h_assert "$(python3 -c 'import json,sys; print(json.load(open(sys.argv[1]))["algorithms"]["ekf"]["scored"])' \
     "$H_TMP/sim/summary.json")" -ge 1590 "sim: ekf scored nearly every one of 1600 samples"
