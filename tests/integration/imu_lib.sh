@@ -56,16 +56,17 @@ imu_fact() {
     echo "$v"
 }
 
-# imu_stop_logger NAME: let lcm-logger 1.3.1 write what it has (lcm.md gotcha 10), then stop it
+# imu_stop_logger NAME: let the recorder take what is still in flight, then stop it (it writes the log)
 imu_stop_logger() {
-    sleep 0.5
-    h_stop "$1"
+    sleep 0.3
+    h_stop "$1" || h_fail "the recorder failed: $(tail -2 "$(h_log "$1")")"
 }
 
-# imu_record_start CONFIG: lcm-logger into $H_TMP/run.lcm ("logger"), then the reader ("reader") on the
-# fake with CONFIG, until it streams
+# imu_record_start CONFIG: the recorder into $H_TMP/run.lcm ("logger"; tests/tools/lcmrec, which does
+# not drop at 1 kHz on a busy machine as lcm-logger 1.3.1 can), then the reader ("reader") on the fake
+# with CONFIG, until it streams
 imu_record_start() {
-    h_start logger lcm-logger -q -f "$H_TMP/run.lcm"
+    h_start logger "$H_BUILD/tests/tools/lcmrec" "$H_TMP/run.lcm"
     sleep 0.3
     LD_PRELOAD=$IMU_FAKE h_start reader "$IMU_READER" --config "$1"
     h_wait_channel IMU_RAW 10 || h_fail "no IMU_RAW"

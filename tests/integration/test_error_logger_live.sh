@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # The live pipeline: platform_sim in real time -> estimator processes -> two error_loggers, recorded
-# with lcm-logger. One error_logger is killed with SIGKILL part way: its CSV holds only whole rows and
+# (tests/tools/lcmrec). One error_logger is killed with SIGKILL part way: its CSV holds only whole rows and
 # lacks at most about a second of them. The other stops on SIGTERM with nothing lost (every scored
 # sample in the CSV, the summary and the table written). The recorded log replayed into a third
 # error_logger gives exactly evaluate --score's summary. scripts/plot_run.sh draws its plots.
@@ -18,13 +18,13 @@ algs="complementary kalman"
 "$H_BIN/estimator" --help-config | grep -q '^  ekf ' && algs="$algs ekf"
 for a in $algs; do echo "{\"name\": \"$a\", \"algorithm\": \"$a\", \"declination_deg\": 3}" >"$H_TMP/$a.json"; done
 
-h_start logger lcm-logger -q -c '(REFERENCE|ENCODER.*|ATTITUDE_.*)' -f "$H_TMP/live.lcm"
+h_start logger "$H_BUILD/tests/tools/lcmrec" "$H_TMP/live.lcm" '(REFERENCE|ENCODER.*|ATTITUDE_.*)' # not lcm-logger: it can drop at 4 kHz
 for a in $algs; do h_start "$a" "$H_BIN/estimator" --config "$H_TMP/$a.json" --input-channel IMU_RAW; done
 h_start live "$H_BIN/error_logger" --run-dir "$H_TMP/live"
 h_start killed "$H_BIN/error_logger" --run-dir "$H_TMP/killed" --config <(echo '{"instance": "killed"}')
 "$H_BIN/bus_monitor" --wait-instance error_logger --timeout 10 --quiet || h_fail "error_logger did not start"
 "$H_BIN/bus_monitor" --wait-instance killed --timeout 10 --quiet || h_fail "second error_logger did not start"
-sleep 1 # lcm-logger has no readiness signal
+sleep 1 # the recorder has no readiness signal
 
 h_start sim "$H_BIN/platform_sim" --config "$H_TMP/sim.json" --duration 8
 sleep 5
@@ -35,8 +35,8 @@ sleep 1
 for a in $algs; do h_stop "$a" || h_fail "$a exit status"; done
 sleep 0.5
 h_stop live 10 || h_fail "error_logger exit status $? after SIGTERM"
-sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (lcm.md gotcha 10)
-h_stop logger
+sleep 0.3 # what is still in flight
+h_stop logger || h_fail "the recorder failed"
 
 # SIGTERM: the summary, the table (printed too), and every scored sample in the CSV
 live=$H_TMP/live

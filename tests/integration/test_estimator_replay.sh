@@ -17,19 +17,19 @@ for a in $algs; do cfgs="$cfgs --config $H_ROOT/config/estimators/$a.json"; done
 
 h_start status "$H_BIN/bus_monitor" --print-status --quiet
 "$H_BIN/bus_monitor" --wait-instance bus_monitor --timeout 10 --quiet || h_fail "bus_monitor did not start"
-h_start logger lcm-logger -q -c 'ATTITUDE_.*' -f "$H_TMP/live.lcm"
+h_start logger "$H_BUILD/tests/tools/lcmrec" "$H_TMP/live.lcm" 'ATTITUDE_.*' # lcm-logger 1.3.1 can drop at 3 kHz
 for a in $algs; do h_start "$a" "$H_BIN/estimator" --config "$H_ROOT/config/estimators/$a.json" --input-channel IMU_RAW; done
 for a in $algs; do # up: a STATUS from it (running, or degraded while no IMU comes)
     for ((i = 0; i < 200; i++)); do grep -q "^STATUS estimator/$a " "$(h_log status)" && break; sleep 0.05; done
     grep -q "^STATUS estimator/$a " "$(h_log status)" || h_fail "$a did not start"
 done
-sleep 1 # lcm-logger has no readiness signal
+sleep 1 # the recorder has no readiness signal
 lcm-logplayer -s 1 -e IMU_RAW "$H_TMP/sim.lcm" >"$H_TMP/player.out" 2>&1 || h_fail "lcm-logplayer: $(cat "$H_TMP/player.out")"
 sleep 1
 for a in $algs; do h_stop "$a" || h_fail "$a exit status"; done
 h_stop status
-sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (lcm.md gotcha 10)
-h_stop logger
+sleep 0.3 # what is still in flight
+h_stop logger || h_fail "the recorder failed"
 
 for a in $algs; do
     ch=ATTITUDE_$(echo "$a" | tr a-z A-Z)
@@ -40,10 +40,10 @@ for a in $algs; do
     # the process saw every replayed sample (its last STATUS), so its state ran through all of them ...
     grep "^STATUS estimator/$a " "$(h_log status)" | tail -n 1 | grep -q " in 6000 out 6000 dropped 0 " ||
         h_fail "$a: did not process all 6000 samples: $(grep "^STATUS estimator/$a " "$(h_log status)" | tail -n 1)"
-    # ... and every estimate the logger caught equals evaluate's for that utime (lcm-logger 1.3.1 may
-    # drop a few under load; a process that had missed or reordered samples would differ from then on)
+    # ... and every estimate equals evaluate's for that utime (a process that had missed or reordered
+    # samples would differ from then on)
     n=$(wc -l <"$H_TMP/$a.live")
-    h_assert_num "$n" ">=" 5900 "$a: live estimates recorded"
+    h_assert "$n" -eq 6000 "$a: live estimates recorded"
     missing=$(comm -23 "$H_TMP/$a.live" "$H_TMP/$a.offline" | head -n 3)
     [ -z "$missing" ] || h_fail "$a: live estimates not produced offline (first differences): $missing"
     echo "$a: $n of 6000 live estimates recorded, all equal to evaluate's"
