@@ -10,6 +10,7 @@
 
 #include "bus.h"
 #include "lcmlog.h"
+#include "log.h"
 
 static long failed;
 
@@ -24,6 +25,7 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: lcmrec OUT.lcm [CHANNEL-REGEX]\n");
         return 2;
     }
+    log_init("lcmrec", LOG_LEVEL_WARN);
     char err[512];
     int rc = 1;
     lcmlog_t *w = NULL;
