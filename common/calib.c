@@ -215,9 +215,9 @@ void calib_apply(const calib_t *c, ahrslab_imu_t *m)
     if (calib_has_mag(c) && m->mag_valid) {
         vec3_t v = magfit_correct(c->soft_iron, vec3_from_array(c->hard_iron_ut), vec3_from_array(m->mag));
         if (c->n_mag_align) {
-            const double *r = c->mag_alignment;
-            v = vec3_make(r[0] * v.x + r[1] * v.y + r[2] * v.z, r[3] * v.x + r[4] * v.y + r[5] * v.z,
-                          r[6] * v.x + r[7] * v.y + r[8] * v.z);
+            mat3_t r;
+            memcpy(r.m, c->mag_alignment, sizeof r.m);
+            v = mat3_apply(r, v);
         }
         vec3_to_array(v, m->mag);
     }

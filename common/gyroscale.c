@@ -2,12 +2,12 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
 
 #include "linalg.h"
+#include "reasons.h"
 
 #define MAX_STILLS 1000
 #define MAX_GAP_US 100000 /* a turn with a longer gap in its samples cannot be integrated */
@@ -187,18 +187,6 @@ static int residuals(const gyroscale_t *g, const turn_t *t, int nt, double wm, v
     return n;
 }
 
-static int refuse(char *why, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int refuse(char *why, size_t n, const char *fmt, ...)
-{
-    if (why && n) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(why, n, fmt, ap);
-        va_end(ap);
-    }
-    return -EINVAL;
-}
-
 static const char *vertical_hint(const gyroscale_result_t *r)
 {
     return r->used_mag ? "" : ", or calibrate the magnetometer first (mag_calibrator fit) so that turns about the vertical show";
@@ -210,7 +198,7 @@ static int undetermined(const gyroscale_result_t *r, const double jtj[9], char *
     int k = 0;
     for (int i = 1; i < 3; i++)
         if (jtj[i * 4] < jtj[k * 4]) k = i;
-    return refuse(why, n, "the %c axis's scale is not determined by the turns: turn about it%s", "xyz"[k], vertical_hint(r));
+    return reasons_refuse(-EINVAL, why, n, "the %c axis's scale is not determined by the turns: turn about it%s", "xyz"[k], vertical_hint(r));
 }
 
 /* RMS misfit of the directions, deg (|cross| = sin of the angle; weighted field directions count as such) */
@@ -225,14 +213,14 @@ int gyroscale_fit(const gyroscale_t *g, const gyroscale_settings_t *s, gyroscale
 {
     *r = (gyroscale_result_t){.correction = vec3_make(1, 1, 1), .stills = g->nrest, .turns = gyroscale_turns(g)};
     if (g->nrest < 2)
-        return refuse(why, n, "%d still period%s: rest 2-3 s before and after each turn", g->nrest, g->nrest == 1 ? "" : "s");
+        return reasons_refuse(-EINVAL, why, n, "%d still period%s: rest 2-3 s before and after each turn", g->nrest, g->nrest == 1 ? "" : "s");
     char axes[64] = "";
     for (int k = 0; k < 3; k++)
         if (r->turns.v[k] < s->min_turns)
             snprintf(axes + strlen(axes), sizeof axes - strlen(axes), "%s%c %.2f", axes[0] ? ", " : "", "xyz"[k],
                      r->turns.v[k]);
     if (axes[0])
-        return refuse(why, n,
+        return reasons_refuse(-EINVAL, why, n,
                       "too little rotation about %s turns (needs %g about each axis): turn the sensor one whole turn or "
                       "more about each of its axes, resting 2-3 s before and after each turn",
                       axes, s->min_turns);
@@ -300,7 +288,7 @@ int gyroscale_fit(const gyroscale_t *g, const gyroscale_settings_t *s, gyroscale
 
     ret = -EINVAL;
     if (r->residual_deg > s->max_residual_deg) {
-        refuse(why, n,
+        reasons_say(why, n,
                "the directions misfit by %.2f deg RMS after the fit (at most %g): the sensor moved during a rest, the "
                "field was disturbed, or the turns were too fast for the gyro's range",
                r->residual_deg, s->max_residual_deg);
@@ -308,14 +296,14 @@ int gyroscale_fit(const gyroscale_t *g, const gyroscale_settings_t *s, gyroscale
     }
     for (int k = 0; k < 3; k++)
         if (r->sigma_pct.v[k] > s->max_sigma_pct) {
-            refuse(why, n,
+            reasons_say(why, n,
                    "the %c axis's scale is uncertain (standard error %.2f %%, at most %g %%): turn more about it%s", "xyz"[k],
                    r->sigma_pct.v[k], s->max_sigma_pct, vertical_hint(r));
             goto out;
         }
     for (int k = 0; k < 3; k++)
         if (fabs(r->scale_error_pct.v[k]) > s->max_scale_error_pct) {
-            refuse(why, n, "the %c axis's scale error %+.2f %% is beyond %g %%: not a plausible gyro", "xyz"[k],
+            reasons_say(why, n, "the %c axis's scale error %+.2f %% is beyond %g %%: not a plausible gyro", "xyz"[k],
                    r->scale_error_pct.v[k], s->max_scale_error_pct);
             goto out;
         }
@@ -325,6 +313,6 @@ out:
     free(r0);
     free(r1);
     free(jac);
-    if (ret == -ENOMEM) refuse(why, n, "out of memory");
+    if (ret == -ENOMEM) reasons_say(why, n, "out of memory");
     return ret;
 }

@@ -2,10 +2,10 @@
 
 #include <errno.h>
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
+#include <string.h>
 
 #include "linalg.h"
+#include "reasons.h"
 
 const magalign_settings_t magalign_default_settings = {
     .min_orientations = 6,
@@ -34,18 +34,6 @@ const cfg_field_t magalign_settings_fields[] = {
 #undef D
 #undef T
 
-static int refuse(char *why, size_t len, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
-static int refuse(char *why, size_t len, const char *fmt, ...)
-{
-    if (why && len) {
-        va_list ap;
-        va_start(ap, fmt);
-        vsnprintf(why, len, fmt, ap);
-        va_end(ap);
-    }
-    return -EINVAL;
-}
-
 /* RMS spread of the angle between up and the rotated field, deg; *mean_dot: the mean cosine */
 static double spread_deg(const vec3_t *up, const vec3_t *field, int n, quat_t q, double *mean_dot)
 {
@@ -66,7 +54,7 @@ int magalign_fit(const vec3_t *up, const vec3_t *field, int n, const magalign_se
     *r = (magalign_result_t){.n = n};
     la_identity(3, r->r);
     if (n < s->min_orientations)
-        return refuse(why, len, "%d still periods with a field reading, fewer than %d", n, s->min_orientations);
+        return reasons_refuse(-EINVAL, why, len, "%d still periods with a field reading, fewer than %d", n, s->min_orientations);
     r->residual_before_deg = spread_deg(up, field, n, QUAT_IDENTITY, NULL);
     quat_t q = QUAT_IDENTITY;
     double ata[16], cov[16], ss = 0;
@@ -84,7 +72,7 @@ int magalign_fit(const vec3_t *up, const vec3_t *field, int n, const magalign_se
             }
         }
         if (la_solve(4, 1, ata, atb, x) < 0)
-            return refuse(why, len, "the orientations do not determine the alignment: hold the sensor still on more faces");
+            return reasons_refuse(-EINVAL, why, len, "the orientations do not determine the alignment: hold the sensor still on more faces");
         q = quat_normalize(quat_mul(quat_from_rotvec(vec3_make(x[0], x[1], x[2])), q));
         if (fmax(fabs(x[0]), fmax(fabs(x[1]), fabs(x[2]))) < 1e-12) break;
     }
@@ -95,37 +83,32 @@ int magalign_fit(const vec3_t *up, const vec3_t *field, int n, const magalign_se
         ss += e * e;
     }
     r->dip_deg = asin(fmax(-1, fmin(1, -mean_dot))) / ROT_DEG;
-    quat_t qc = q.w < 0 ? quat_make(-q.w, -q.x, -q.y, -q.z) : q;
-    double half = acos(fmin(1, qc.w)), sn = sin(half);
-    vec3_t axis = sn > 1e-15 ? vec3_make(qc.x / sn, qc.y / sn, qc.z / sn) : vec3_make(0, 0, 0);
-    r->rotvec_deg = vec3_scale(axis, 2 * half / ROT_DEG);
+    r->rotvec_deg = vec3_scale(quat_to_rotvec(q), 1 / ROT_DEG);
     r->angle_deg = vec3_norm(r->rotvec_deg);
-    for (int i = 0; i < 3; i++) {
-        vec3_t e = vec3_make(i == 0, i == 1, i == 2), c = quat_rotate(q, e);
-        for (int j = 0; j < 3; j++) r->r[j * 3 + i] = c.v[j];
-    }
+    mat3_t m = mat3_from_quat(q);
+    memcpy(r->r, m.m, sizeof r->r);
     if (la_spd_inverse(4, ata, cov) < 0)
-        return refuse(why, len, "the orientations do not determine the alignment: hold the sensor still on more faces");
+        return reasons_refuse(-EINVAL, why, len, "the orientations do not determine the alignment: hold the sensor still on more faces");
     for (int k = 0; k < 3; k++) r->sigma_deg.v[k] = sqrt(cov[k * 5] * ss / (n > 4 ? n - 4 : 1)) / ROT_DEG;
 
     if (r->residual_deg > s->max_residual_deg)
-        return refuse(why, len,
+        return reasons_refuse(-EINVAL, why, len,
                       "the angle between gravity and the field spreads by %.2f deg RMS after the alignment (at most %g): "
                       "the field was disturbed at some still periods, or the magnetometer is not calibrated (fit)",
                       r->residual_deg, s->max_residual_deg);
     for (int k = 0; k < 3; k++)
         if (r->sigma_deg.v[k] > s->max_sigma_deg)
-            return refuse(why, len,
+            return reasons_refuse(-EINVAL, why, len,
                           "the alignment about %c is uncertain (standard error %.2f deg, at most %g): hold the sensor "
                           "still in more orientations, some with %c horizontal",
                           "xyz"[k], r->sigma_deg.v[k], s->max_sigma_deg, "xyz"[k]);
     if (r->residual_deg > s->max_spread_ratio * r->residual_before_deg)
-        return refuse(why, len,
+        return reasons_refuse(-EINVAL, why, len,
                       "aligned already: the rotation (%.3f deg) would change the gravity-field angle spread only from "
                       "%.3f to %.3f deg RMS",
                       r->angle_deg, r->residual_before_deg, r->residual_deg);
     if (r->angle_deg > s->max_angle_deg)
-        return refuse(why, len, "a misalignment of %.2f deg is beyond %g deg: check the magnetometer's axis map",
+        return reasons_refuse(-EINVAL, why, len, "a misalignment of %.2f deg is beyond %g deg: check the magnetometer's axis map",
                       r->angle_deg, s->max_angle_deg);
     return 0;
 }

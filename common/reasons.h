@@ -15,5 +15,7 @@ void reasons_add(reasons_t *r, const char *fmt, ...) __attribute__((format(print
 
 /* Writes one reason into the caller's optional buffer (why NULL or n 0: nothing is written). */
 void reasons_say(char *why, size_t n, const char *fmt, ...) __attribute__((format(printf, 3, 4)));
+/* reasons_say, then ret: return reasons_refuse(-EINVAL, why, n, "too few: %d", k); */
+#define reasons_refuse(ret, ...) (reasons_say(__VA_ARGS__), (ret))
 
 #endif

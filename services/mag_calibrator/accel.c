@@ -19,7 +19,7 @@ typedef struct {
     vec3_t pts[MAX_POINTS];  /* the mean reading of each still period */
     double t_s[MAX_POINTS];  /* its middle, s since the first sample */
     int n, checked_n;
-    calib_t mag_cal;         /* the file's magnetometer part (without an old alignment) */
+    calib_t mag_cal;         /* the file as it was: its hard and soft iron correct the field */
     vec3_t field[MAX_POINTS]; /* the mean calibrated field of each still period, when has_field */
     bool has_field[MAX_POINTS];
     struct {
@@ -28,9 +28,6 @@ typedef struct {
     } ring[MAG_RING];
     int ring_n;               /* readings written so far (the ring holds the last MAG_RING) */
     long bad, full;
-    int64_t t0;
-    bool started;
-    double elapsed_s;
 } accel_run_t;
 
 /* "x up (3 deg)": the side a reading is closest to */
@@ -44,7 +41,7 @@ static void side_of(vec3_t a, char *buf, size_t n)
              acos(fmin(1, fabs(u.v[best]))) / ROT_DEG);
 }
 
-static void take(accel_run_t *a, const still_period_t *p)
+static void take(const mc_t *mc, accel_run_t *a, const still_period_t *p)
 {
     if (a->n == MAX_POINTS) {
         a->full++;
@@ -52,7 +49,7 @@ static void take(accel_run_t *a, const still_period_t *p)
     }
     int before = accelfit_orientations(a->pts, a->n, a->cfg->gates.min_separation_deg);
     a->pts[a->n] = p->accel_m_s2;
-    a->t_s[a->n] = ((p->start_utime + p->end_utime) / 2 - a->t0) * 1e-6;
+    a->t_s[a->n] = ((p->start_utime + p->end_utime) / 2 - mc->first_utime) * 1e-6;
     vec3_t sum = vec3_make(0, 0, 0);
     for (int k = a->ring_n - 1; k >= 0 && k >= a->ring_n - MAG_RING; k--) {
         int64_t t = a->ring[k % MAG_RING].utime;
@@ -65,31 +62,25 @@ static void take(accel_run_t *a, const still_period_t *p)
     int now = accelfit_orientations(a->pts, a->n, a->cfg->gates.min_separation_deg);
     char side[32];
     side_of(p->accel_m_s2, side, sizeof side);
-    printf("accel: %5.1f s  still for %.1f s: %s, |a| %.4f m/s^2; %s\n", a->elapsed_s,
+    printf("accel: %5.1f s  still for %.1f s: %s, |a| %.4f m/s^2; %s\n", mc->elapsed_s,
            (p->end_utime - p->start_utime) * 1e-6, side, vec3_norm(p->accel_m_s2),
            now > before ? "a new orientation" : "an orientation held before");
 }
 
 static bool on_sample(mc_t *mc, const ahrslab_imu_t *m, void *user)
 {
-    (void)mc;
     accel_run_t *a = user;
-    if (!a->started) {
-        a->t0 = m->utime;
-        a->started = true;
-    }
-    a->elapsed_s = (m->utime - a->t0) * 1e-6;
     if (m->mag_valid && calib_has_mag(&a->mag_cal)) {
-        ahrslab_imu_t c = *m;
-        calib_apply(&a->mag_cal, &c);
+        /* hard and soft iron only: the whole alignment is fitted, not what an older one left */
         a->ring[a->ring_n % MAG_RING].utime = m->utime;
-        a->ring[a->ring_n % MAG_RING].ut = vec3_from_array(c.mag);
+        a->ring[a->ring_n % MAG_RING].ut =
+            magfit_correct(a->mag_cal.soft_iron, vec3_from_array(a->mag_cal.hard_iron_ut), vec3_from_array(m->mag));
         a->ring_n++;
     }
     still_period_t p;
     int ret = still_add(&a->still, m->utime, vec3_from_array(m->gyro), vec3_from_array(m->accel), &p);
     if (ret < 0) a->bad++;
-    else if (ret == 1) take(a, &p);
+    else if (ret == 1) take(mc, a, &p);
     return false;
 }
 
@@ -114,7 +105,7 @@ static void progress(mc_t *mc, void *user)
     bool enough = a->n < MAX_POINTS && still_current(&a->still, &p);
     if (enough) {
         a->pts[a->n] = p.accel_m_s2;
-        a->t_s[a->n] = ((p.start_utime + p.end_utime) / 2 - a->t0) * 1e-6;
+        a->t_s[a->n] = ((p.start_utime + p.end_utime) / 2 - mc->first_utime) * 1e-6;
     }
     double held_s = still_held_s(&a->still);
     if (held_s > 0)
@@ -122,7 +113,7 @@ static void progress(mc_t *mc, void *user)
     int orientations = accelfit_orientations(a->pts, a->n, c->gates.min_separation_deg);
     snprintf(line, sizeof line, "%d orientation%s (%d still period%s), %s%s%s", orientations,
              orientations == 1 ? "" : "s", a->n, a->n == 1 ? "" : "s", held, missing[0] ? "; missing " : "", missing);
-    printf("accel: %5.1f s  %s\n", a->elapsed_s, line);
+    printf("accel: %5.1f s  %s\n", mc->elapsed_s, line);
     char detail[300];
     snprintf(detail, sizeof detail, "collecting: %s", line);
     mc_watch_input(mc, detail);
@@ -222,8 +213,6 @@ int mc_accel(mc_t *mc)
     static accel_run_t a; /* 600 kB of points and field readings: not on the stack */
     a = (accel_run_t){.cfg = &mc->cfg.accel};
     mc_load_existing(mc->cal_path, &a.mag_cal);
-    a.mag_cal.n_bias = a.mag_cal.n_gyro_scale = a.mag_cal.n_accel_offset = a.mag_cal.n_accel_corr = 0;
-    a.mag_cal.n_mag_align = 0; /* the whole alignment is fitted, not what an older one left */
     still_init(&a.still, &a.cfg->still);
     setvbuf(stdout, NULL, _IOLBF, 0);
     double duration = mc->duration_s > 0 ? mc->duration_s : a.cfg->duration_s;
@@ -237,7 +226,7 @@ int mc_accel(mc_t *mc)
     int rc = mc_run_input(mc, duration, a.cfg->progress_period_s, on_sample, progress, &a);
     if (rc) return rc;
     still_period_t p;
-    if (still_finish(&a.still, &p) == 1) take(&a, &p);
+    if (still_finish(&a.still, &p) == 1) take(mc, &a, &p);
     if (a.bad) log_warn("%ld samples with non-finite gyro or accelerometer values were ignored", a.bad);
     if (a.full) log_warn("kept the first %d still periods; %ld later ones were ignored", a.n, a.full);
 
@@ -246,7 +235,7 @@ int mc_accel(mc_t *mc)
         snprintf(why, sizeof why,
                  "no still period of %g s or more in %.1f s of %s: the sensor never held still (hold it still for "
                  "2-3 s in each orientation)",
-                 a.cfg->still.min_still_s, a.elapsed_s, mc->cfg.input_channel);
+                 a.cfg->still.min_still_s, mc->elapsed_s, mc->cfg.input_channel);
         return mc_refuse(mc, "accel calibration", why);
     }
     if (accelfit_check(NULL, a.pts, a.t_s, a.n, &a.cfg->gates, why, sizeof why) < 0) return mc_refuse(mc, "accel calibration", why);

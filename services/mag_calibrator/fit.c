@@ -23,9 +23,6 @@ typedef struct {
     magfit_result_t fit;
     bool have_fit;
     double coverage_pct;
-    double elapsed_s;
-    int64_t t0;
-    bool started;
     char missing[64];      /* axes whose side of the sphere is still poorly covered */
 } fit_t;
 
@@ -72,7 +69,7 @@ static void progress(mc_t *mc, void *user)
     else
         snprintf(line, sizeof line, "%d samples, coverage %.0f %%%s%s", f->n, f->coverage_pct,
                  f->missing[0] ? ", missing " : "", f->missing);
-    printf("fit: %5.1f s  %s\n", f->elapsed_s, line);
+    printf("fit: %5.1f s  %s\n", mc->elapsed_s, line);
     char detail[300];
     snprintf(detail, sizeof detail, "collecting: %s", line);
     mc_watch_input(mc, detail);
@@ -87,11 +84,6 @@ static bool on_sample(mc_t *mc, const ahrslab_imu_t *m, void *user)
 {
     (void)mc;
     fit_t *f = user;
-    if (!f->started) {
-        f->t0 = m->utime;
-        f->started = true;
-    }
-    f->elapsed_s = (m->utime - f->t0) * 1e-6;
     if (!m->mag_valid) return false;
     vec3_t v = vec3_from_array(m->mag);
     if (!isfinite(v.x) || !isfinite(v.y) || !isfinite(v.z)) {

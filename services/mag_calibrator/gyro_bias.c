@@ -9,9 +9,6 @@
 typedef struct {
     gyrobias_t acc;
     const mc_gyro_config_t *cfg;
-    int64_t t0;
-    bool started;
-    double elapsed_s;
     long bad;
 } bias_run_t;
 
@@ -19,11 +16,6 @@ static bool on_sample(mc_t *mc, const ahrslab_imu_t *m, void *user)
 {
     (void)mc;
     bias_run_t *b = user;
-    if (!b->started) {
-        b->t0 = m->utime;
-        b->started = true;
-    }
-    b->elapsed_s = (m->utime - b->t0) * 1e-6;
     vec3_t mag = vec3_from_array(m->mag);
     if (gyrobias_add(&b->acc, vec3_from_array(m->gyro), vec3_from_array(m->accel), m->mag_valid ? &mag : NULL,
                      m->temperature_c) < 0)
@@ -39,7 +31,7 @@ static void progress(mc_t *mc, void *user)
     char line[200];
     snprintf(line, sizeof line, "%d samples, bias %.4f %.4f %.4f rad/s, tilt %.2f deg", r.n, r.bias_rad_s.x,
              r.bias_rad_s.y, r.bias_rad_s.z, r.tilt_deg);
-    printf("gyro-bias: %5.1f s  %s\n", b->elapsed_s, line);
+    printf("gyro-bias: %5.1f s  %s\n", mc->elapsed_s, line);
     char detail[256];
     snprintf(detail, sizeof detail, "measuring at rest: %s", line);
     mc_watch_input(mc, detail);
@@ -59,7 +51,7 @@ int mc_gyro_bias(mc_t *mc)
     gyrobias_result_t r;
     char why[512];
     int ret = gyrobias_finish(&b.acc, &b.cfg->limits, &r, why, sizeof why);
-    printf("\ngyro bias from %d samples over %.1f s\n", r.n, b.elapsed_s);
+    printf("\ngyro bias from %d samples over %.1f s\n", r.n, mc->elapsed_s);
     printf("  bias        %10.6f %10.6f %10.6f rad/s (%.3f %.3f %.3f deg/s)\n", r.bias_rad_s.x, r.bias_rad_s.y,
            r.bias_rad_s.z, r.bias_rad_s.x / ROT_DEG, r.bias_rad_s.y / ROT_DEG, r.bias_rad_s.z / ROT_DEG);
     printf("  noise       %10.6f %10.6f %10.6f rad/s per sample\n", r.noise_rad_s.x, r.noise_rad_s.y, r.noise_rad_s.z);

@@ -14,9 +14,6 @@ typedef struct {
     calib_t cal;              /* applied to the input, without its gyro scale */
     gyroscale_t *fit;
     still_t still;
-    int64_t t0;
-    bool started;
-    double elapsed_s;
     long bad, full, clipped;
 } scale_run_t;
 
@@ -24,11 +21,6 @@ static bool on_sample(mc_t *mc, const ahrslab_imu_t *raw, void *user)
 {
     (void)mc;
     scale_run_t *s = user;
-    if (!s->started) {
-        s->t0 = raw->utime;
-        s->started = true;
-    }
-    s->elapsed_s = (raw->utime - s->t0) * 1e-6;
     ahrslab_imu_t m = *raw;
     calib_apply(&s->cal, &m);
     if (m.flags & AHRSLAB_IMU_T_FLAG_GYRO_CLIP) s->clipped++;
@@ -53,7 +45,7 @@ static void progress(mc_t *mc, void *user)
     char line[200];
     snprintf(line, sizeof line, "%d rests, turns x %.2f y %.2f z %.2f (needs %g each), %s", gyroscale_stills(s->fit), t.x,
              t.y, t.z, s->cfg->gates.min_turns, held > 0 ? "resting" : "moving");
-    printf("gyro-scale: %5.1f s  %s\n", s->elapsed_s, line);
+    printf("gyro-scale: %5.1f s  %s\n", mc->elapsed_s, line);
     char detail[256];
     snprintf(detail, sizeof detail, "collecting: %s", line);
     mc_watch_input(mc, detail);

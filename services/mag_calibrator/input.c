@@ -15,6 +15,15 @@ typedef struct {
     void *user;
 } input_t;
 
+/* one sample to the mode, with the run's sample clock updated; true to stop */
+static bool feed(input_t *in, const ahrslab_imu_t *m)
+{
+    mc_t *mc = in->mc;
+    if (mc->n_input++ == 0) mc->first_utime = m->utime;
+    mc->elapsed_s = (m->utime - mc->first_utime) * 1e-6;
+    return in->fn(mc, m, in->user);
+}
+
 static void on_imu(const lcm_recv_buf_t *rb, const char *chan, const ahrslab_imu_t *m, void *user)
 {
     (void)rb;
@@ -22,7 +31,7 @@ static void on_imu(const lcm_recv_buf_t *rb, const char *chan, const ahrslab_imu
     input_t *in = user;
     bus_count_in(in->mc->bus, 1);
     in->mc->last_input_ns = timebase_mono_ns();
-    if (in->fn(in->mc, m, in->user)) bus_stop(in->mc->bus);
+    if (feed(in, m)) bus_stop(in->mc->bus);
 }
 
 static void on_tick(bus_t *bus, void *user)
@@ -76,7 +85,7 @@ static int run_log(input_t *in, double duration_s, double tick_s)
                 }
                 if ((m.utime - t0) * 1e-6 > duration_s) stop = true;
                 for (; !stop && m.utime >= next_tick; next_tick += tick_us) in->tick(in->mc, in->user);
-                if (!stop) stop = in->fn(in->mc, &m, in->user);
+                if (!stop) stop = feed(in, &m);
                 ahrslab_imu_t_decode_cleanup(&m);
             }
         }
@@ -92,6 +101,8 @@ static int run_log(input_t *in, double duration_s, double tick_s)
 int mc_run_input(mc_t *mc, double duration_s, double tick_s, mc_sample_fn fn, mc_tick_fn tick, void *user)
 {
     input_t in = {mc, fn, tick, user};
+    mc->n_input = 0;
+    mc->elapsed_s = 0;
     return mc->log_path ? run_log(&in, duration_s, tick_s) : run_live(&in, duration_s, tick_s);
 }
 

@@ -76,6 +76,9 @@ typedef struct {
     bool dry_run;
     bus_t *bus;               /* NULL with --log */
     int64_t last_input_ns;    /* CLOCK_MONOTONIC of the last input sample */
+    int64_t first_utime;      /* of the first input sample (valid once n_input > 0) */
+    long n_input;             /* input samples so far */
+    double elapsed_s;         /* sample time since the first input sample */
 } mc_t;
 
 /* Called for every input sample; returns true to stop the input. */

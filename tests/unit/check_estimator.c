@@ -483,11 +483,12 @@ START_TEST(config_errors_name_the_key)
 }
 END_TEST
 
-/* The first sample is off (2 deg of tilt, 5 deg of heading), every later one exact: after 1 s the
- * good forms have averaged it away instead of carrying it for their correction time constants. (A
- * platform at rest, nearly level: kalman's per-body-axis variances converge the heading more slowly
- * the more the vertical is shared between body axes, 2.2 deg after 1 s at 10/-20 deg of roll/pitch.) */
-START_TEST(start_from_a_noisy_first_sample)
+/* The first two samples are off (2 deg of tilt, 5 deg of heading), every later one exact: after 1 s
+ * the good forms have averaged them away instead of carrying them for their correction time constants
+ * (the first sample starts the estimate, the second the accelerometer's low-pass).
+ * A platform at rest, nearly level: kalman's per-body-axis variances converge the heading more slowly
+ * the more the vertical is shared between body axes, 2.2 deg after 1 s at 10/-20 deg of roll/pitch. */
+START_TEST(start_from_noisy_first_samples)
 {
     quat_t q = quat_from_euler(euler_make(3 * ROT_DEG, -4 * ROT_DEG, 40 * ROT_DEG));
     quat_t off = quat_mul(q, quat_from_euler(euler_make(2 * ROT_DEG, 0, 0)));
@@ -495,12 +496,13 @@ START_TEST(start_from_a_noisy_first_sample)
         if (!VARIANTS[v].good) continue;
         estimator_t *e = make(&VARIANTS[v], 0, true);
         est_output_t o;
-        est_input_t in = syn_sample(1000000, q, vec3_make(0, 0, 0), 0);
-        in.accel = quat_rotate_inv(off, vec3_make(0, 0, -EST_GRAVITY));
-        in.mag = quat_rotate_inv(quat_mul(quat_from_axis_angle(vec3_make(0, 0, 1), 5 * ROT_DEG), q), syn_field_ned(0));
-        ck_assert_int_eq(estimator_update(e, &in, &o), 0);
-        for (int k = 1; k <= 200; k++) {
-            in = syn_sample(1000000 + k * 5000, q, vec3_make(0, 0, 0), 0);
+        for (int k = 0; k <= 200; k++) { /* 1 s at 200 Hz */
+            est_input_t in = syn_sample(1000000 + k * 5000, q, vec3_make(0, 0, 0), 0);
+            if (k < 2) {
+                in.accel = quat_rotate_inv(off, vec3_make(0, 0, -EST_GRAVITY));
+                in.mag = quat_rotate_inv(quat_mul(quat_from_axis_angle(vec3_make(0, 0, 1), 5 * ROT_DEG), q),
+                                         syn_field_ned(0));
+            }
             ck_assert_int_eq(estimator_update(e, &in, &o), 0);
         }
         vec3_t up = quat_rotate_inv(o.q, vec3_make(0, 0, 1)), up_true = quat_rotate_inv(q, vec3_make(0, 0, 1));
@@ -565,7 +567,7 @@ static Suite *estimator_suite(void)
     tcase_add_test(tc, sustained_acceleration_rejected);
     tcase_add_test(tc, magnetic_disturbance_rejected);
     tcase_add_test(tc, heading_correction_never_tilts);
-    tcase_add_test(tc, start_from_a_noisy_first_sample);
+    tcase_add_test(tc, start_from_noisy_first_samples);
     tcase_add_test(tc, kalman_tilt_updates_leave_the_heading_variance);
     suite_add_tcase(s, tc);
     tc = tcase_create("config");
