@@ -1,12 +1,15 @@
 #!/usr/bin/env bash
-# csv2lcm imports the four shared BROAD trials: one IMU_RAW and one REFERENCE per row, utime = t, the
-# reference of chosen rows equal to the NED quaternion computed here from the CSV's ENU one, NaN rows
-# NaN, movement-0 rows NOT_SCORED; malformed CSVs fail with their line and column and leave the output.
+# csv2lcm imports the BROAD excerpts of tests/data/broad (a leading block of NaN references, dropouts
+# during movement, movement 0/1 edges, numbers in exponent notation): one IMU_RAW and one REFERENCE per
+# row, utime = t, the reference of every 97th row equal to the NED quaternion computed here from the
+# CSV's ENU one, NaN rows NaN, movement-0 rows NOT_SCORED; malformed CSVs fail with their line and column
+# and leave the output.
 . "$(dirname "$0")/../lib/harness.sh"
 C=$H_BIN/csv2lcm
 D=$H_BIN/logdump
-BROAD=$H_ROOT/../shared/data/broad
-[ -d "$BROAD" ] || h_fail "BROAD trials not found in $BROAD"
+BROAD=$H_ROOT/tests/data/broad
+ls "$BROAD"/*.csv >/dev/null || h_fail "no BROAD excerpts in $BROAD"
+nan_total=0
 
 for csv in "$BROAD"/*.csv; do
     name=$(basename "$csv" .csv)
@@ -20,7 +23,7 @@ for csv in "$BROAD"/*.csv; do
     "$D" --channel REFERENCE "$log" >"$H_TMP/ref.csv"
     "$D" --channel IMU_RAW "$log" >"$H_TMP/imu.csv"
     # every row, against the CSV: utime = t in us, IMU values, NaN and NOT_SCORED rows; and for every
-    # 997th row with a reference: q_ned = q(ENU->NED) * q_enu with q(ENU->NED) = (0, 1, 1, 0) / sqrt 2,
+    # 97th row with a reference: q_ned = q(ENU->NED) * q_enu with q(ENU->NED) = (0, 1, 1, 0) / sqrt 2,
     # sign w >= 0, which must also map body vectors like the ENU->NED axis swap (x, y, z) -> (y, x, -z)
     awk -F, '
     function rot(w, x, y, z, v1, v2, v3, o,   t1, t2, t3) { # o = q v q*, via v + 2w (u x v) + 2 u x (u x v)
@@ -35,7 +38,7 @@ for csv in "$BROAD"/*.csv; do
         split(g[r], gv, " "); if (gv[1] != $2 + 0 || gv[2] != $6 + 0) { print "row " r ": IMU values"; bad++ }
         if (($15 == 0) != (fl[r] == 64)) { print "row " r ": movement " $15 " flags " fl[r]; bad++ }
         if ($11 == "nan") { if (q[r, 1] != "nan" && q[r, 1] != "-nan") { print "row " r ": NaN reference not NaN"; bad++ }; nan++; next }
-        if (r % 997) next
+        if (r % 97) next
         nq = sqrt($11 * $11 + $12 * $12 + $13 * $13 + $14 * $14); $11 /= nq; $12 /= nq; $13 /= nq; $14 /= nq
         s = sqrt(0.5); w = -s * ($12 + $13); x = s * ($11 + $14); y = s * ($11 - $14); z = s * ($13 - $12)
         if (w < 0) { w = -w; x = -x; y = -y; z = -z }
@@ -44,11 +47,15 @@ for csv in "$BROAD"/*.csv; do
         rot($11, $12, $13, $14, 0.3, -0.5, 0.8, e); rot(q[r, 1], q[r, 2], q[r, 3], q[r, 4], 0.3, -0.5, 0.8, m)
         if (!near(m[1], e[2]) || !near(m[2], e[1]) || !near(m[3], -e[3])) { print "row " r ": not the ENU->NED axis swap"; bad++ }
         checked++ }
-    END { print "checked " checked + 0 " quaternions, " nan + 0 " NaN rows"; exit (bad > 0 || checked < 40 || nan < 1) }' \
+    END { print "checked " checked + 0 " quaternions, " nan + 0 " NaN rows"; exit (bad > 0 || checked < (r - nan) / 97 - 1) }' \
         "$H_TMP/ref.csv" "$H_TMP/imu.csv" "$csv" >"$H_TMP/check.out" ||
         h_fail "$name: $(head -n 20 "$H_TMP/check.out")"
+    nan=$(grep -c ',nan,nan,nan,nan,' "$csv")
+    grep -q " $nan NaN rows$" "$H_TMP/check.out" || h_fail "$name: $nan NaN rows in the CSV: $(tail -n 1 "$H_TMP/check.out")"
+    nan_total=$((nan_total + nan))
     echo "$name: $rows rows, $(tail -n 1 "$H_TMP/check.out")"
 done
+h_assert $nan_total -gt 400 "the excerpts lost their NaN rows"
 
 # --ref-frame ned takes the quaternion as it is; a CSV without reference needs no frame
 printf 't,gx,gy,gz,ax,ay,az,qw,qx,qy,qz\n0.5,0,0,0,0,0,-9.8,0.5,0.5,0.5,0.5\n' >"$H_TMP/ned.csv"
@@ -60,7 +67,7 @@ printf 't,gx,gy,gz,ax,ay,az\n0,0,0,0,0,0,-9.8\n0.01,0,0,0,0,0,-9.8\n' >"$H_TMP/i
 "$D" "$H_TMP/imu_only.lcm" | grep -Eq '^IMU_RAW +imu_t +2 ' || h_fail "IMU-only import: $("$D" "$H_TMP/imu_only.lcm")"
 "$D" "$H_TMP/imu_only.lcm" | grep -q REFERENCE && h_fail "REFERENCE without a reference column"
 
-trial=$BROAD/02_undisturbed_slow_rotation_B.csv
+trial=$BROAD/07_undisturbed_fast_rotation_B_22-40s.csv
 # a copy of the first rows with one field broken at line 17, column 5 (ax)
 head -n 30 "$trial" | awk -F, -v OFS=, 'NR == 17 { $5 = "1.2.3" } { print }' >"$H_TMP/bad.csv"
 echo old >"$H_TMP/bad.lcm"

@@ -1,12 +1,16 @@
 #!/usr/bin/env bash
 # wmm: the field for a site and date, as a table or JSON; the NOAA test rows through the command line;
-# dates outside WMM2025 and bad sites refused with exit 2; the blackout-zone warning.
+# dates outside WMM2025 and bad sites refused with exit 2; the blackout-zone warning; the compiled-in
+# coefficient file is NOAA's, by the sha256 its README states.
 . "$(dirname "$0")/../lib/harness.sh"
 W=$H_BIN/wmm
 cd "$H_TMP" || exit 1
 
 # every row of NOAA's official test values through the CLI's JSON (the unit test checks the model)
-rows=$(grep -v '^#' "$H_ROOT/../shared/data/wmm/WMM2025_TEST_VALUES.txt") || h_fail "NOAA test values not found"
+sum=$(sed -n 's/^ *sha256 \([0-9a-f]\{64\}\)  WMM2025.COF$/\1/p' "$H_ROOT/common/wmm/README.md")
+h_assert ${#sum} -eq 64 "common/wmm/README.md states no sha256 of WMM2025.COF"
+echo "$sum  $H_ROOT/common/wmm/WMM2025.COF" | sha256sum -c --quiet || h_fail "common/wmm/WMM2025.COF is not NOAA's file"
+rows=$(grep -v '^#' "$H_ROOT/tests/data/wmm/WMM2025_TEST_VALUES.txt") || h_fail "NOAA test values not found"
 n=0
 while read -r year h lat lon x y z _ f incl decl _; do
     [ -n "$year" ] || continue

@@ -1,5 +1,5 @@
-/* WMM2025 against every row of NOAA's official test values (read at run time from
- * ../shared/data/wmm/WMM2025_TEST_VALUES.txt relative to the repository root, or $AHRSLAB_SHARED/...). */
+/* WMM2025 against every row of NOAA's official test values (tests/data/wmm/WMM2025_TEST_VALUES.txt,
+ * read at run time; tests/run.sh runs the suites from the repository root). */
 #include <check.h>
 #include <errno.h>
 #include <math.h>
@@ -8,15 +8,7 @@
 #include <string.h>
 
 #include "check_main.h"
-#include "config.h"
 #include "wmm.h"
-
-/* tests/run.sh runs the suites from the repository root; ../shared sits next to it */
-static void shared_path(const char *rel, char *out, size_t n)
-{
-    const char *root = getenv("AHRSLAB_SHARED");
-    snprintf(out, n, "%s/%s", root && root[0] ? root : "../shared", rel);
-}
 
 typedef struct {
     double year, h_km, lat, lon, x, y, z, h, f, incl, decl, gv;
@@ -25,11 +17,9 @@ typedef struct {
 
 static int load_rows(noaa_row_t *rows, int max)
 {
-    char path[512];
-    shared_path("data/wmm/WMM2025_TEST_VALUES.txt", path, sizeof path);
+    const char *path = "tests/data/wmm/WMM2025_TEST_VALUES.txt";
     FILE *fp = fopen(path, "r");
-    ck_assert_msg(fp, "%s: %s (NOAA's test values; set AHRSLAB_SHARED to the shared directory)", path,
-                  strerror(errno));
+    ck_assert_msg(fp, "%s: %s (run the suite from the repository root)", path, strerror(errno));
     char line[512];
     int n = 0, lineno = 0;
     while (fgets(line, sizeof line, fp)) {
@@ -92,8 +82,8 @@ START_TEST(every_noaa_test_value)
 END_TEST
 
 /* Points of the 100-row WMM2025_TestValues.txt in NOAA's WMM2025COF.zip, as transcribed by a
- * third-party test suite (../shared/notes/estimation.md 3.2): full-precision components, and a point
- * one degree from the pole. */
+ * third-party test suite (tshk_compass; the zip itself is not in the tree): full-precision components,
+ * and a point one degree from the pole. */
 START_TEST(noaa_100_row_points)
 {
     wmm_field_t f;
@@ -111,19 +101,10 @@ START_TEST(noaa_100_row_points)
 }
 END_TEST
 
-/* the build compiles in common/wmm/WMM2025.COF: it must be NOAA's file as shipped in ../shared */
-START_TEST(compiled_coefficients_are_noaas_file)
+/* The identity of the compiled-in file (sha256 of NOAA's WMM.COF) is checked by test_wmm_cli.sh; here:
+ * the header the generator read. */
+START_TEST(compiled_coefficients_are_wmm2025)
 {
-    char path[512];
-    shared_path("data/wmm/WMM.COF", path, sizeof path);
-    size_t na, nb;
-    char *a = cfg_read_file(path, 1 << 20, &na);
-    ck_assert_msg(a, "%s: %s", path, strerror(errno));
-    char *b = cfg_read_file("common/wmm/WMM2025.COF", 1 << 20, &nb);
-    ck_assert_msg(b, "common/wmm/WMM2025.COF: %s", strerror(errno));
-    ck_assert_msg(na == nb && memcmp(a, b, na) == 0, "common/wmm/WMM2025.COF differs from %s", path);
-    free(a);
-    free(b);
     ck_assert_str_eq(wmm_model_name(), "WMM-2025");
     ck_assert_str_eq(wmm_model_released(), "11/13/2024");
 }
@@ -219,7 +200,7 @@ static Suite *wmm_suite(void)
     TCase *tc = tcase_create("core");
     tcase_add_test(tc, every_noaa_test_value);
     tcase_add_test(tc, noaa_100_row_points);
-    tcase_add_test(tc, compiled_coefficients_are_noaas_file);
+    tcase_add_test(tc, compiled_coefficients_are_wmm2025);
     tcase_add_test(tc, dates_outside_validity_are_refused);
     tcase_add_test(tc, poles_are_finite_and_continuous);
     tcase_add_test(tc, uncertainty_grows_near_the_magnetic_pole);
