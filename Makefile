@@ -1,6 +1,9 @@
 # ahrslab: one entry point for everything. See README.md.
 #
-#   make deps     install the Debian packages the project needs (apt-get; uses sudo when not root)
+#   make deps     install the Debian packages the project needs (apt-get; uses sudo when not root), then
+#                 make pyenv
+#   make pyenv    the project's Python environment in build/pyenv (PyPI lcm, numpy, scipy; the generated
+#                 ahrslab message types on its path): reading logs from Python, scripts/get_broad.sh
 #   make          build everything into build/ (binaries in build/bin/)
 #   make test     build, then run unit, integration and replay tests
 #   make asan     AddressSanitizer/UBSan build in build-asan/ and the unit tests under it
@@ -69,7 +72,7 @@ FAKE_LIBS := $(patsubst %,$(BUILD)/lib/lib%.so,$(FAKES))
 TOOL_SRC := $(sort $(wildcard tests/tools/*.c tests/bench/*.c))
 TOOL_BINS := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TOOL_SRC))
 
-.PHONY: all deps test unit integration asan bench demo clean types java python
+.PHONY: all deps pyenv test unit integration asan bench demo clean types java python
 .DELETE_ON_ERROR:
 .SECONDARY:
 
@@ -77,6 +80,18 @@ all: $(SERVICE_BINS) $(UNIT_BINS) $(FAKE_LIBS) $(TOOL_BINS) $(TYPES_JAR) $(PY_ST
 
 deps:
 	@scripts/install_deps.sh $(DEB_PACKAGES)
+	@$(MAKE) --no-print-directory pyenv
+
+# ---- Python environment: a venv with scripts/requirements.txt and a .pth naming the generated types
+PYENV := $(BUILD)/pyenv
+pyenv: $(PYENV)/.stamp
+$(PYENV)/.stamp: scripts/requirements.txt $(PY_STAMP)
+	@echo "  PYENV   $(PYENV)"
+	$(Q)rm -rf $(PYENV) && python3 -m venv $(PYENV)
+	$(Q)$(PYENV)/bin/pip install -q --disable-pip-version-check -r scripts/requirements.txt
+	$(Q)abspath() { cd "$$1" && pwd; }; echo "$$(abspath $(GEN)/python)" \
+		>"$$($(PYENV)/bin/python -c 'import sysconfig; print(sysconfig.get_paths()["purelib"])')/ahrslab-types.pth"
+	@touch $@
 
 # ---- message types -------------------------------------------------------------------------------
 $(GEN_STAMP): $(LCMTYPES)
@@ -87,7 +102,7 @@ $(GEN_STAMP): $(LCMTYPES)
 
 $(GEN_C) $(GEN_C:.c=.h): $(GEN_STAMP) ;
 
-# generated code trips -Wunused-parameter (lcm.md gotcha 12); everything else stays -Werror
+# generated code trips -Wunused-parameter (docs/developing.md#lcm-131-pitfalls, 12); the rest stays -Werror
 $(BUILD)/obj/gen/%.o: $(GEN)/c/%.c $(GEN_STAMP)
 	@mkdir -p $(@D)
 	@echo "  CC      $<"
