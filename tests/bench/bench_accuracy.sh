@@ -8,7 +8,9 @@
 #   BENCH_BASELINE=DIR  also time DIR/bin/evaluate (e.g. a build of the previous commit) in every round,
 #                       as the "before" column
 #
-# 1. csv2lcm imports ../shared/data/broad/*.csv (relative to the repository) into BUILD/bench/broad/;
+# 1. csv2lcm imports the BROAD trials (*.csv in $AHRSLAB_BROAD, else in ../shared/data/broad next to
+#    the repository, where the project's own machines keep them; scripts/get_broad.sh makes them) into
+#    BUILD/bench/broad/;
 # 2. the cost rounds: each round runs evaluate with every config/estimators/*.json, 9D as shipped and 6D
 #    (use_mag false, "<name>_6d"), on each trial (IMU_RAW against REFERENCE: BROAD's error definition,
 #    movement rows only; 6D with its constant heading offset removed), and tests/bench/peers.py
@@ -32,14 +34,15 @@ BUILD=${AHRSLAB_BUILD:-build}
 case "$BUILD" in /*) ;; *) BUILD=$ROOT/$BUILD ;; esac
 BIN=$BUILD/bin
 OUT=$BUILD/bench
-DATA=$ROOT/../shared/data/broad
+DATA=${AHRSLAB_BROAD:-$ROOT/../shared/data/broad}
 ROUNDS=${BENCH_ROUNDS:-5}
 CPU=${BENCH_CPU:-$(($(nproc) - 1))}
 BASE=${BENCH_BASELINE:-}
 mkdir -p "$OUT/broad" "$OUT/configs" "$OUT/cost"
 die() { echo "bench_accuracy: $*" >&2; exit 1; }
 [ -x "$BIN/evaluate" ] && [ -x "$BIN/csv2lcm" ] || die "$BIN/evaluate or csv2lcm missing (run make first)"
-ls "$DATA"/*.csv >/dev/null 2>&1 || die "$DATA: no BROAD trials (expected ../shared/data/broad next to the repository)"
+ls "$DATA"/*.csv >/dev/null 2>&1 ||
+    die "no BROAD trials (*.csv) in ${AHRSLAB_BROAD:-\$AHRSLAB_BROAD or ../shared/data/broad}: run scripts/get_broad.sh DIR (downloads BROAD from github.com/dlaidig/broad and converts it), then AHRSLAB_BROAD=DIR make bench"
 [ -z "$BASE" ] || [ -x "$BASE/bin/evaluate" ] || die "BENCH_BASELINE=$BASE: no $BASE/bin/evaluate"
 PIN=(taskset -c "$CPU")
 "${PIN[@]}" true 2>/dev/null || { echo "bench_accuracy: cannot pin to core $CPU (taskset): timing unpinned"; PIN=(); }

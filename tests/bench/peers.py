@@ -5,8 +5,8 @@
 
 Peers: PyPI vqf (VQF, defaults; 9D and 6D), ahrs Madgwick (gain 0.12; MARG and IMU) and imufusion (Fusion
 AHRS, default settings at the trial's rate; with and without magnetometer). Every estimate is brought into
-the reference's earth frame (ENU for BROAD) and scored with BROAD's error definition (design.md, "Error
-definitions"): q_err = q_est * conj(q_ref); total = 2 acos|w|, heading = 2 atan|z/w|, inclination =
+the reference's earth frame (ENU for BROAD) and scored with BROAD's error definition
+(docs/messages.md#error-definitions): q_err = q_est * conj(q_ref); total = 2 acos|w|, heading = 2 atan|z/w|, inclination =
 2 acos sqrt(w^2 + z^2); statistics over movement rows with a valid reference; in 6D one constant heading
 offset per trial (the circular mean of the signed heading error) is removed first.
 
@@ -172,10 +172,9 @@ def vqf_cost_ns(trials, use_mag, repeat):
 
 
 def main():
-    here = os.path.dirname(os.path.abspath(__file__))
-    default_data = os.path.normpath(os.path.join(here, "..", "..", "..", "shared", "data", "broad"))
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--data", default=default_data, help="directory of the BROAD CSVs (default: %(default)s)")
+    ap.add_argument("--data", default=os.environ.get("AHRSLAB_BROAD", ""),
+                    help="directory of the BROAD CSVs (default: $AHRSLAB_BROAD; bench_accuracy.sh passes it)")
     ap.add_argument("--out", help="write the JSON here (default: stdout)")
     ap.add_argument("--cost-repeat", type=int, default=5, help="timing runs of VQF's batch update (best is kept)")
     ap.add_argument("--cost-only", action="store_true", help="only VQF's cost, not the peers' accuracy")
@@ -183,7 +182,7 @@ def main():
     args = ap.parse_args()
     paths = args.csv or sorted(glob.glob(os.path.join(args.data, "*.csv")))
     if not paths:
-        fail(f"{args.data}: no *.csv trials (expected the BROAD CSVs of ../shared/data/broad)")
+        fail(f"{args.data or '(no --data, no AHRSLAB_BROAD)'}: no *.csv trials (scripts/get_broad.sh makes them)")
 
     trials = {os.path.splitext(os.path.basename(p))[0]: load_trial(p) for p in paths}
     result = {"source": "tests/bench/peers.py", "frame": "ENU", "trials": {}}
