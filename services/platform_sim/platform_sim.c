@@ -304,8 +304,11 @@ int main(int argc, char **argv)
         .epilog = "Publishes IMU_RAW (imu_t), ENCODER (encoder_t) and REFERENCE (attitude_t, the true attitude)\n"
                   "in real time, or with --log OUT.lcm --duration S writes them as fast as possible into an\n"
                   "LCM log (the same seed gives the same bytes). Every model parameter is a config key:\n"
-                  "see --help-config and config/platform_sim.json.",
+                  "see --help-config and config/platform_sim.json, which is read when --config is not given.",
         .fields = FIELDS,
+        /* as every service with a shipped config: without --config the lab's file, whose site gives the
+         * simulator the field the estimators' configs expect */
+        .default_config = "config/platform_sim.json",
         .config = &P.cfg,
         .options = OPTIONS,
         .on_option = on_option,

@@ -1,8 +1,11 @@
 #!/usr/bin/env bash
 # platform_sim --log: as fast as possible into an LCM log — message counts from the configured rates,
 # event timestamps equal to the utimes from start_utime, the same bytes for the same seed, the encoder
-# within one count of the true angle, the shipped config equal to the built-in defaults, the output
-# replaced atomically; bad configs exit 2 naming the file and the JSON path.
+# within one count of the true angle, the shipped config equal to the built-in defaults but for the
+# site, and read when --config is absent (so that the documented sequence platform_sim --log, then
+# mag_calibrator apply and evaluate with the shipped configs, gives the simulator's true field to the
+# estimators: heading error well under a degree); the output replaced atomically; bad configs exit 2
+# naming the file and the JSON path.
 . "$(dirname "$0")/../lib/harness.sh"
 S=$H_BIN/platform_sim
 D=$H_BIN/logdump
@@ -13,10 +16,25 @@ cd "$H_ROOT"
 cmp -s "$H_TMP/a.lcm" "$H_TMP/b.lcm" || h_fail "the same seed gave different bytes"
 "$S" --log "$H_TMP/c.lcm" --duration 20 --seed 2 2>/dev/null || h_fail "seed 2 run"
 cmp -s "$H_TMP/a.lcm" "$H_TMP/c.lcm" && h_fail "seed 2 gave the same bytes as seed 1"
-# the shipped config is the built-in defaults plus the site (config/site.json) as the field's source
+# without --config, from the repository root: the shipped config
+"$S" --config config/platform_sim.json --log "$H_TMP/file.lcm" --duration 20 2>/dev/null || h_fail "config run"
+cmp -s "$H_TMP/a.lcm" "$H_TMP/file.lcm" || h_fail "without --config, platform_sim did not read config/platform_sim.json"
+# the shipped config is the built-in defaults (a directory without config/) plus the site as the field's source
+(cd "$H_TMP" && "$S" --log "$H_TMP/builtin.lcm" --duration 20 2>/dev/null) || h_fail "built-in defaults run"
 sed 's|"site": "site.json"|"site": ""|' config/platform_sim.json >"$H_TMP/nosite.json"
 "$S" --config "$H_TMP/nosite.json" --log "$H_TMP/d.lcm" --duration 20 2>/dev/null || h_fail "config run"
-cmp -s "$H_TMP/a.lcm" "$H_TMP/d.lcm" || h_fail "config/platform_sim.json does not describe the built-in defaults"
+cmp -s "$H_TMP/builtin.lcm" "$H_TMP/d.lcm" || h_fail "config/platform_sim.json does not describe the built-in defaults"
+# the documented sequence: the default run, calibrated with the simulator's calibration, estimated
+"$H_BIN/mag_calibrator" --config config/mag_calibrator_sim.json --log "$H_TMP/a.lcm" --log-out "$H_TMP/a_cal.lcm" \
+    apply >/dev/null 2>&1 || h_fail "mag_calibrator apply --log"
+"$H_BIN/evaluate" --log "$H_TMP/a_cal.lcm" --config config/estimators/kalman.json --config config/estimators/ekf.json \
+    --config config/estimators/complementary.json --summary "$H_TMP/summary.json" --quiet || h_fail "evaluate"
+python3 - "$H_TMP/summary.json" <<'PY' || h_fail "heading error of the default run: $(cat "$H_TMP/summary.json")"
+import json, sys
+for name, a in json.load(open(sys.argv[1]))["algorithms"].items():
+    print("%s: heading RMSE %.3f deg" % (name, a["heading"]["rmse_deg"]))
+    assert a["heading"]["rmse_deg"] < 0.6, name
+PY
 # with the site the magnetometer sees WMM2025's field at config/site.json on 2026-01-01 (start_utime)
 "$S" --config config/platform_sim.json --log "$H_TMP/e.lcm" --duration 2 2>/dev/null || h_fail "site run"
 "$S" --config config/platform_sim.json --log "$H_TMP/f.lcm" --duration 2 2>/dev/null || h_fail "site run 2"
