@@ -102,7 +102,7 @@ if [[ $URL == udpm://* ]] && [[ $URL != *recv_buf_size=* ]] && [ "$P_RECV_BUF" -
 fi
 
 # ---- preflight ----------------------------------------------------------------------------------
-warn() { echo "launch.sh: warning: $1" >&2; }
+warn() { echo "launch.sh: warning: $*" >&2; }
 if [[ $URL == udpm://* ]]; then
     group=${URL#udpm://}
     group=${group%%[:?/]*}
@@ -326,7 +326,7 @@ stop_all() {
     done
     alive "$STATUS_PID" && stop_pid status_monitor "$STATUS_PID"
     if alive "$REC_PID"; then
-        nap 0.5 # lcm-logger 1.3.1 drops what it has not yet written when it exits (lcm.md gotcha 10)
+        nap 0.5 # lcm-logger 1.3.1 drops what it has not yet written when it exits (docs/developing.md#lcm-131-pitfalls, 10)
         stop_pid recorder "$REC_PID"
         [ "$STOP_RC" -eq 0 ] || say "recorder exited with $(status_text "$STOP_RC")"
         rm -f "$RUN/pids/recorder"

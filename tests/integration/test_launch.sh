@@ -51,6 +51,9 @@ h_expect 2 'badekf.json: $.ekf.gyro_noise_densty: unknown key' bash "$LAUNCH" si
 [ ! -e runs ] || h_fail "a refused launch created a run directory: $(ls -R runs)"
 h_expect 0 "sim: profile, 6 configs, programs and the bus" bash "$LAUNCH" sim --check
 h_expect 0 "hardware     lab rig" bash "$LAUNCH" --list
+# a warning is printed whole (not only up to the first argument of warn)
+h_expect 0 "no other host will see this bus (route it to the network: sudo ip route replace 224.0.0.0/4 dev eth0, with your interface)" \
+    bash "$LAUNCH" sim --check --lcm-url "udpm://239.255.76.67:7667?ttl=1"
 
 # ---- no multicast route (a fresh namespace): exit 1 with the one command that fixes it
 h_expect 1 "sudo ip route add 224.0.0.0/4 dev lo" unshare -n bash "$LAUNCH" sim --duration 1
@@ -58,7 +61,8 @@ grep -q "no multicast route" out || h_fail "no-route message: $(cat out)"
 
 # ---- the sim profile: SIGKILL one estimator (restarted), then Ctrl-C
 # The launcher gets its own process group with SIGINT at its default (a background job of this
-# script would ignore it, lcm.md gotcha 11); SIGINT to the group is what a terminal's Ctrl-C does.
+# script would ignore it: docs/developing.md#lcm-131-pitfalls, 11); SIGINT to the group is what a
+# terminal's Ctrl-C does.
 h_start sim python3 -c 'import os, signal, sys
 os.setsid(); signal.signal(signal.SIGINT, signal.SIG_DFL); os.execvp(sys.argv[1], sys.argv[1:])' \
     bash "$LAUNCH" sim --run-dir "$H_TMP/sim"
