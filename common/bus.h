@@ -2,8 +2,8 @@
  *
  * bus_new() creates LCM from a URL chosen in this order: the url argument (from --lcm-url or the
  * config's lcm_url), $LCM_DEFAULT_URL, then BUS_DEFAULT_URL. bus_run() is a select() loop over the
- * LCM fd, extra fds and periodic timers; SIGINT and SIGTERM stop it (both alike, see lcm.md gotcha 11),
- * SIGHUP calls an optional hook. A STATUS message (ahrslab_status_t) goes out at start, at 1 Hz, on
+ * LCM fd, extra fds and periodic timers; SIGINT and SIGTERM stop it (both alike:
+ * docs/developing.md#lcm-131-pitfalls, 11), SIGHUP calls an optional hook. A STATUS message (ahrslab_status_t) goes out at start, at 1 Hz, on
  * every state change and at stop.
  * Thread use: all calls from the thread that runs bus_run(), except bus_stop(). */
 #ifndef AHRSLAB_BUS_H
@@ -16,8 +16,9 @@
 #include "ahrslab_status_t.h"
 
 #define BUS_DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
-/* Per-subscription queue: LCM 1.3.1's default of 30 drops bursts at 1 kHz (lcm.md gotcha 3). At
- * 1 kHz this holds more than a minute of backlog, so only a consumer that stalls for that long loses data. */
+/* Per-subscription queue: LCM 1.3.1's default of 30 drops bursts at 1 kHz
+ * (docs/developing.md#lcm-131-pitfalls, 3). At 1 kHz this holds more than a minute of backlog, so only a
+ * consumer that stalls for that long loses data. */
 #define BUS_QUEUE_CAPACITY 100000
 #define BUS_STATUS_CHANNEL "STATUS"
 

@@ -1,8 +1,8 @@
 /* edge_merge: puts the edge events of several GPIO lines back into time order. Pure logic.
  *
  * GPIO uAPI v1 gives one event fd per line, so a reader gets each line's events in separate batches
- * (hardware.md §3.1). Reading line A and then line B, B can hold an event stamped after an A event
- * that reached A's queue only after A was read. So an event is released only once a later drain of
+ * (docs/hardware.md#one-event-queue-per-line). Reading line A and then line B, B can hold an event
+ * stamped after an A event that reached A's queue only after A was read. So an event is released only once a later drain of
  * *every* line has started at least `hold` after the event itself was read: by then every event
  * stamped before it has been delivered (the kernel queues an event within microseconds of stamping
  * it). The rule uses the reader's own clock for read times, never the event stamps, so it holds

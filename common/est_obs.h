@@ -2,7 +2,8 @@
  * whether to believe them. Shared by the tilt, complementary and kalman estimators; pure functions and
  * small state structs, no I/O, no allocation.
  *
- * Frames as everywhere (design.md): NED earth, FRD body, specific force at rest (0, 0, -g) level. */
+ * Frames as everywhere (docs/messages.md#frames-units-and-time): NED earth, FRD body, specific force
+ * at rest (0, 0, -g) level. */
 #ifndef AHRSLAB_EST_OBS_H
 #define AHRSLAB_EST_OBS_H
 

@@ -47,7 +47,7 @@ int i2c_dev_open(const char *path, uint8_t addr, i2c_bus_t *bus, char *err, size
                      "and load i2c-dev; i2cdetect -l lists the buses)", path);
         else if (e == EACCES || e == EPERM)
             snprintf(err, errlen, "%s: permission denied (add yourself to the i2c group or install "
-                     "scripts/99-ahrslab-i2c.rules, see README)", path);
+                     "scripts/99-ahrslab-i2c.rules, see docs/hardware.md#i2c-access-without-root)", path);
         else
             snprintf(err, errlen, "%s: cannot open: %s", path, strerror(e));
         return -e;

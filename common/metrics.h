@@ -11,7 +11,7 @@
  * is older than the references kept, or when no later reference ever comes; it is not scored when a
  * reference around it is outside the scored phase or has dropped out (NaN).
  *
- * Errors (design.md "Error definitions"), all rad, absolute:
+ * Errors (docs/messages.md#error-definitions), all rad, absolute:
  *   roll, pitch, yaw   |wrap(est - ref)| of the ZYX Euler angles, in [0, pi]
  *   heading, inclination, total   of q_err = q_est * conj(q_ref) (BROAD): total = 2 acos|w|,
  *                      heading = 2 atan|z / w|, inclination = 2 acos sqrt(w^2 + z^2); full references only
@@ -108,7 +108,7 @@ typedef struct {
     double compute_ns_per_sample; /* NaN = not measured */
 } metrics_row_t;
 
-/* Writes the summary JSON of design.md atomically (atomic_file):
+/* Writes the summary JSON (docs/messages.md#summary-json) atomically (atomic_file):
  * {"source", "reference", "algorithms": {name: {samples, skipped, scored, unpaired, <error>: {rmse_deg,
  * mean_abs_deg, max_abs_deg, p95_abs_deg}..., heading_offset_deg, compute_ns_per_sample}}}.
  * 0, or -errno (with a message logged naming the file). */

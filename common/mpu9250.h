@@ -1,9 +1,9 @@
 /* mpu9250: what the project knows about the InvenSense MPU-9250/9255 and its AK8963 magnetometer —
  * register map, settings and their register values, sensitivities, DLPF group delays, FIFO frame
  * decoding and overflow rules, AK8963 sensitivity adjustment and axis map. Pure: no I/O.
- * Sources: RM-MPU-9250A-00 rev 1.4, PS-MPU-9250A-01 rev 1.0, AKM MS1356-E-02 (see
- * ../shared/notes/hardware.md §1). Frames here are the chip's own: "chip" = the accel/gyro axes
- * printed on the package; the AK8963 axes differ and are mapped onto them by ak8963_to_chip(). */
+ * Sources: RM-MPU-9250A-00 rev 1.4, PS-MPU-9250A-01 rev 1.0, AKM MS1356-E-02 (the facts used, with
+ * their sections: docs/hardware.md#mpu-9250-and-ak8963-facts). Frames here are the chip's own:
+ * "chip" = the accel/gyro axes printed on the package; the AK8963 axes differ and are mapped onto them by ak8963_to_chip(). */
 #ifndef AHRSLAB_MPU9250_H
 #define AHRSLAB_MPU9250_H
 
@@ -84,8 +84,8 @@
 #define MPU9250_G0 9.80665             /* m/s^2 per g: the accelerometer's unit */
 
 /* ---- settings ------------------------------------------------------------------------------ */
-/* Register-level settings; mpu9250_settings_default() gives the defaults in brackets, the ones
- * hardware.md recommends for gapless 1 kHz: */
+/* Register-level settings; mpu9250_settings_default() gives the defaults in brackets, those of the
+ * gapless 1 kHz init sequence in docs/hardware.md#init-sequence: */
 typedef struct {
     int smplrt_div;     /* ODR = 1000 / (1 + smplrt_div) Hz, 0..255                          [0: 1 kHz] */
     int gyro_dlpf;      /* DLPF_CFG 1..6: 184, 92, 41, 20, 10, 5 Hz                          [1: 184 Hz] */

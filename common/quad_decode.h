@@ -2,7 +2,7 @@
  *
  * State s = (A << 1) | B of the logical levels. Forward (count up) is A leading B:
  * 00 -> 10 -> 11 -> 01 -> 00, one count per edge of either line. Nothing is guessed: a transition the
- * table cannot explain is counted in `lost` and the position is kept (hardware.md §3.5):
+ * table cannot explain is counted in `lost` and the position is kept (docs/hardware.md#decoding-table):
  *   - both lines changed at once (quad_step with a full state): 2 lost edges, no move;
  *   - an event reporting the level the line already had (quad_edge): 1 lost edge on that line, no move
  *     (uAPI v1 reads the level in the IRQ thread, so a missed edge shows up as a repeated level);

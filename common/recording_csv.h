@@ -1,5 +1,5 @@
-/* recording_csv: reads the project's recording CSV format (design.md): a header line, then one row
- * per IMU sample with the columns
+/* recording_csv: reads the project's recording CSV format (docs/messages.md#recording-csv): a header
+ * line, then one row per IMU sample with the columns
  *     t,gx,gy,gz,ax,ay,az,mx,my,mz,qw,qx,qy,qz,movement
  * in s, rad/s, m/s^2, uT, the reference quaternion (IMU frame -> earth frame, w x y z) and movement
  * (0/1: the rows that are scored). Columns are found by name, in any order. t, gx..gz and ax..az are

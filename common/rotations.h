@@ -1,7 +1,7 @@
 /* rotations: vectors, quaternions, rotation matrices and ZYX Euler angles.
- * Conventions (design.md): quaternion q = [w x y z], Hamilton product, unit norm, rotates body-frame
- * vectors into the earth frame: v_earth = q * v_body * conj(q). Euler angles ZYX: R = Rz(yaw) Ry(pitch)
- * Rx(roll), radians. Rotation matrices are row-major and also map body -> earth.
+ * Conventions (docs/messages.md#frames-units-and-time): quaternion q = [w x y z], Hamilton product,
+ * unit norm, rotates body-frame vectors into the earth frame: v_earth = q * v_body * conj(q). Euler
+ * angles ZYX: R = Rz(yaw) Ry(pitch) Rx(roll), radians. Rotation matrices are row-major and also map body -> earth.
  * All functions are total: no errors, no allocation; degenerate input (zero vectors) gives the
  * documented fallback instead of NaN. */
 #ifndef AHRSLAB_ROTATIONS_H

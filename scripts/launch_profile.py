@@ -3,8 +3,8 @@
 
 usage: launch_profile.py PROFILE --bin DIR [--log LOG] [--only A,B] [--skip A,B] [--config NAME=FILE ...]
 
-A profile (config/profiles/*.json) is an ordered list of services plus run settings; see the README,
-"Running the lab", for every key. Errors name the file, the JSON path and what was expected, and exit 2.
+A profile (config/profiles/*.json) is an ordered list of services plus run settings; see
+docs/lab.md#profile-keys for every key. Errors name the file, the JSON path and what was expected, and exit 2.
 Paths in the profile (config) are relative to the profile file.
 """
 import argparse

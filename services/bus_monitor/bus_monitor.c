@@ -150,7 +150,8 @@ static bool handle_status(const lcm_recv_buf_t *rb, bus_t *bus)
 static void on_message(const lcm_recv_buf_t *rb, const char *chan, void *user)
 {
     bus_t *bus = user;
-    if (!strcmp(chan, "LCM_SELF_TEST")) return; /* every new udpm subscriber sends one (lcm.md gotcha 8) */
+    /* every new udpm subscriber sends one (docs/developing.md#lcm-131-pitfalls, 8) */
+    if (!strcmp(chan, "LCM_SELF_TEST")) return;
     const msgtype_info_t *t = msgtype_identify(rb->data, rb->data_size);
     if (t->id == MSGTYPE_STATUS && handle_status(rb, bus)) return;
     bus_count_in(bus, 1);

@@ -138,7 +138,7 @@ static int hw_open(enc_t *e, char *err, size_t errlen)
         int en = errno;
         snprintf(err, errlen, "%s: cannot open GPIO chip: %s%s", c->chip, strerror(en),
                  en == ENOENT   ? " (no such chip: list them with gpiodetect)"
-                 : en == EACCES ? " (no permission: see README, Encoder: GPIO access without root)"
+                 : en == EACCES ? " (no permission: see docs/hardware.md#gpio-access-without-root)"
                                 : "");
         return -en;
     }
@@ -341,7 +341,7 @@ static int start_edge_thread(enc_t *e, void *(*fn)(void *))
             return 0;
         }
         log_warn("SCHED_FIFO priority %d not permitted (%s): the edge thread runs at normal priority and may "
-                 "lose edges under load (grant CAP_SYS_NICE or an rtprio limit, see README: Encoder)",
+                 "lose edges under load (grant CAP_SYS_NICE or an rtprio limit: docs/hardware.md#real-time-priority)",
                  prio, strerror(r));
     }
     return pthread_create(&e->thread, NULL, fn, e);

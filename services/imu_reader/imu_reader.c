@@ -270,7 +270,7 @@ static void go_realtime(int prio)
     struct sched_param sp = {.sched_priority = prio};
     if (sched_setscheduler(0, SCHED_FIFO, &sp) < 0) {
         log_warn("SCHED_FIFO priority %d not permitted (%s): running at normal priority, the FIFO may overflow under "
-                 "load (grant CAP_SYS_NICE or an rtprio limit, see README: IMU)", prio, strerror(errno));
+                 "load (grant CAP_SYS_NICE or an rtprio limit: docs/hardware.md#real-time-priority)", prio, strerror(errno));
         return;
     }
     /* no page faults in the loop; failing that is only slower */

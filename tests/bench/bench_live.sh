@@ -9,7 +9,7 @@
 #     its utime (for ATTITUDE_* the IMU sample's measurement time, so the whole chain: the simulator's
 #     wake-up, IMU_RAW, mag_calibrator, IMU, the estimator, ATTITUDE_*);
 #   - CPU per process (user + system time from /proc/PID/stat over the same window, % of one core).
-# Targets (design.md): no message lost, p99 latency to ATTITUDE_* <= 1 ms. BENCH_RT=0 runs the pipeline
+# Targets (docs/lab.md#live-performance): no message lost, p99 latency to ATTITUDE_* <= 1 ms. BENCH_RT=0 runs the pipeline
 # without the profile's real-time priorities (launch.sh --no-rt), as a user without rtprio would.
 # Report: BUILD/bench/live.txt (also printed) and BUILD/bench/live.json; the run directory is
 # BUILD/bench/live-run/.

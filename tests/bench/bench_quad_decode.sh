@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Decoder throughput on one core: quad_decode alone and behind edge_merge (encoder_reader's path
 # without the syscalls). Target: >= 10 million edges/s, far above any encoder a lab would wire to GPIO
-# (user space keeps up with ~1e4-1e5 edges/s, hardware.md §3.6). Report: $BUILD/bench/quad_decode.txt
+# (what user space keeps up with end to end is far less: docs/hardware.md#edge-rates-user-space-can-keep-up-with).
+# Report: $BUILD/bench/quad_decode.txt
 set -u
 cd "$(dirname "$0")/../.."
 BUILD=${AHRSLAB_BUILD:-build}

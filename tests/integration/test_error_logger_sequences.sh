@@ -56,7 +56,7 @@ sleep 1 # lcm-logger has no readiness signal
 lcm-logplayer -s 1 "$H_TMP/seq1.lcm" >"$H_TMP/player.out" 2>&1 || h_fail "lcm-logplayer: $(cat "$H_TMP/player.out")"
 sleep 0.5
 h_stop el 30 || h_fail "error_logger exit status $? after SIGTERM (99 = valgrind found a leak or an error)"
-sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (lcm.md gotcha 10)
+sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (docs/developing.md#lcm-131-pitfalls, 10)
 h_stop errors
 h_stop status
 

@@ -63,7 +63,7 @@ h_wait_exit sim2 20 || h_fail "second platform_sim run"
 sleep 0.5
 for a in $algs; do h_stop "$a" 20 || h_fail "$a: exit status $? after SIGTERM (99 = valgrind found a leak)"; done
 h_stop status
-sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (lcm.md gotcha 10)
+sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (docs/developing.md#lcm-131-pitfalls, 10)
 h_stop logger
 
 "$H_BIN/evaluate" --log "$H_TMP/live.lcm" --score --summary "$H_TMP/live.json" >"$H_TMP/score.txt" 2>&1 ||

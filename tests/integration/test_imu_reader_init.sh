@@ -1,8 +1,8 @@
 #!/usr/bin/env bash
 # imu_reader start-up on the fake MPU-9250: bad configs exit 2 before touching the bus; the init
-# sequence writes the registers hardware.md gives, in order, without AK8963 protocol violations;
-# i2cdetect/i2cget (the README's checks) see the fake; a wrong chip, no device at the address and a
-# missing bus are reported clearly on STATUS (DEGRADED) and recover when fixed; an address owned by a
+# sequence writes the registers of docs/hardware.md#init-sequence, in order, without AK8963 protocol
+# violations; i2cdetect/i2cget (the checks of docs/hardware.md) see the fake; a wrong chip, no device
+# at the address and a missing bus are reported clearly on STATUS (DEGRADED) and recover when fixed; an address owned by a
 # kernel driver exits 1 with the fix; the fake stacks with libfake_gpio.so.
 . "$(dirname "$0")/../lib/harness.sh"
 . "$(dirname "$0")/imu_lib.sh"
@@ -27,13 +27,13 @@ imu_config "$H_TMP/bad.json" '"sample_rate_hz": 300'
 h_expect 2 "sample_rate_hz" "$IMU_READER" --check-config --config "$H_TMP/bad.json"
 [ -s "$FAKE_I2C_LOG" ] && h_fail "a bad config touched the bus: $(head -3 "$FAKE_I2C_LOG")"
 
-# the README's checks with i2c-tools see the fake sensor
+# the checks with i2c-tools of docs/hardware.md see the fake sensor
 out=$(LD_PRELOAD=$IMU_FAKE i2cdetect -y 1) || h_fail "i2cdetect failed: $out"
 grep -q "^60: -- -- -- -- -- -- -- -- 68 " <<<"$out" || h_fail "i2cdetect does not show 68: $out"
 h_assert "$(LD_PRELOAD=$IMU_FAKE i2cget -y 1 0x68 0x75)" = 0x71 "i2cget WHO_AM_I"
 : >"$FAKE_I2C_LOG"
 
-# init sequence (hardware.md §1.11), then streaming; nothing else is written
+# init sequence (docs/hardware.md#init-sequence), then streaming; nothing else is written
 imu_config "$H_TMP/imu.json"
 LD_PRELOAD=$IMU_FAKE h_start reader "$IMU_READER" --config "$H_TMP/imu.json"
 "$H_BIN/bus_monitor" --wait-instance imu_reader --timeout 10 --quiet || h_fail "imu_reader not running"

@@ -4,7 +4,8 @@
 
 log=$H_TMP/run.lcm
 echo '{"instance": "recorded"}' >"$H_TMP/pub.json"
-# lcm-logger 1.3.1: -l is broken (lcm.md gotcha 2); it takes the URL from LCM_DEFAULT_URL
+# lcm-logger 1.3.1: -l is broken (docs/developing.md#lcm-131-pitfalls, 2); it takes the URL from
+# LCM_DEFAULT_URL
 h_start logger lcm-logger -q -f "$log"
 h_start publisher "$H_BIN/bus_monitor" --config "$H_TMP/pub.json"
 h_wait_channel STATUS 5 3 || h_fail "no heartbeats to record"

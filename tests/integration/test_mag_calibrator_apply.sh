@@ -112,7 +112,8 @@ m=$(mark)
 play 3
 wait_status "running .* dropped 0 calibrated" 5 "$m"
 
-sleep 0.5 # lcm-logger 1.3.1 drops what it has not written yet when it stops (lcm.md gotcha 10)
+# lcm-logger 1.3.1 drops what it has not written yet when it stops (docs/developing.md#lcm-131-pitfalls, 10)
+sleep 0.5
 h_stop apply 20 || h_fail "apply exit $? (99: valgrind found a leak or memory error)"
 h_stop logger
 n0=$(check_phase 0 none) || h_fail "pass-through: $n0"

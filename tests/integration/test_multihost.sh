@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
-# Two hosts, as LCM multicast distributes the work in a lab: two network namespaces joined by a veth
-# pair (lcm.md §2), the sensor side (the sim profile's platform_sim) in one, the estimators and the
-# error logger (the same profile, --skip platform_sim) in the other. With ttl=0 nothing crosses;
+# Two hosts, as LCM multicast distributes the work in a lab (docs/lab.md#several-machines): two network
+# namespaces joined by a veth pair, the sensor side (the sim profile's platform_sim) in one, the
+# estimators and the error logger (the same profile, --skip platform_sim) in the other. With ttl=0 nothing crosses;
 # with ttl=1 (the URL every process gets from launch.sh --lcm-url) every message does and the
 # estimating host scores the run against the sensor host's reference.
 . "$(dirname "$0")/../lib/harness.sh"

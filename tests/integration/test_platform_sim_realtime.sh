@@ -18,7 +18,7 @@ grep -q "published 6000 IMU, 600 encoder and 6000 reference messages" "$(h_log s
     h_fail "platform_sim summary: $(tail -n 3 "$(h_log sim)")"
 sleep 0.5
 h_stop monitor || h_fail "bus_monitor exit status"
-sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (lcm.md gotcha 10)
+sleep 0.5 # lcm-logger 1.3.1 drops what it has not written when it exits (docs/developing.md#lcm-131-pitfalls, 10)
 h_stop logger
 
 field() { # channel key -> value from bus_monitor's JSON

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Makes the small logs the replay tests ship (tests/replay/), from the simulator:
 #   sim_short.lcm        platform_sim --log with sim_short.json: IMU_RAW 200 Hz, ENCODER and REFERENCE 50 Hz, 8 s
-#   rig_recording.csv    a recording CSV (the format csv2lcm imports, README "Recordings") of the
+#   rig_recording.csv    a recording CSV (the format csv2lcm imports, docs/messages.md#recording-csv) of the
 #                        simulator in rig_recording.json standing in for another rig: 100 Hz, 10 s,
 #                        reference quaternion (NED) on every row, movement 0 during the rests
 # Deterministic (fixed seeds): run again after a change to the simulator's model, then check the

@@ -64,7 +64,7 @@ START_TEST(rest_is_gravity_only)
         ck_vec(s.specific_force, vec3_make(g * sin(p), -g * cos(p) * sin(r), -g * cos(p) * cos(r)), 1e-9);
         ck_near(quat_angle_between(s.q, quat_from_euler(euler_make(r, p, 30 * ROT_DEG))), 0, 1e-12);
     }
-    /* level: (0, 0, -g) exactly as design.md says */
+    /* level: (0, 0, -g) exactly as docs/messages.md#frames-units-and-time says */
     motion_state_t s;
     motion_eval(&motion_default_settings, 0, &s);
     ck_vec(s.specific_force, vec3_make(0, 0, -9.80665), 1e-12);

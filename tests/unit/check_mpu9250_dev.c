@@ -97,7 +97,8 @@ START_TEST(init_writes_the_documented_sequence)
 {
     int64_t t0;
     ck_assert_int_eq(mpu9250_dev_init(&DEV, &t0), 0);
-    /* hardware.md §1.11 for the defaults (1 kHz, 184 Hz DLPFs, +-500 deg/s, +-4 g, AK8963 16-bit 100 Hz) */
+    /* docs/hardware.md#init-sequence for the defaults (1 kHz, 184 Hz DLPFs, +-500 deg/s, +-4 g,
+     * AK8963 16-bit 100 Hz) */
     ck_assert_str_eq(D.log, "68:6b=80 68:6b=01 68:6c=00 68:1a=01 68:19=00 68:1b=08 68:1c=08 68:1d=01 68:6a=00 68:37=02 "
                             "68:38=10 0c:0b=01 0c:0a=00 0c:0a=0f 0c:0a=00 0c:0a=16 68:23=00 68:6a=04 68:6a=40 68:23=78 ");
     ck_assert(D.first_write_after_reset - D.reset_at >= 100000000LL); /* waited for the reset */

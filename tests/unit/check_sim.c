@@ -16,7 +16,7 @@ static sim_settings_t defaults(void)
     return s;
 }
 
-/* the default run: the rates of design.md, the truth on REFERENCE, utimes on the sample grid */
+/* the default run: the rates of docs/simulator.md, the truth on REFERENCE, utimes on the sample grid */
 START_TEST(default_stream)
 {
     sim_settings_t set = defaults();

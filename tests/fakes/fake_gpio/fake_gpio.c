@@ -1,6 +1,6 @@
 /* fake_gpio: an LD_PRELOAD emulation of one GPIO character device (uAPI v1) that plays a scripted
  * quadrature encoder, so the real libgpiod 1.6 (and gpioinfo/gpiomon) and the real encoder_reader
- * run on it unchanged (hardware.md §4.2-4.3).
+ * run on it unchanged (docs/hardware.md#testing-without-hardware).
  *
  * What it emulates: /dev/$FAKE_GPIO_CHIP (a tracked /dev/null fd that stats as char device 254:N),
  * the sysfs file /sys/bus/gpio/devices/<chip>/dev libgpiod checks ("254:N"), scandir("/dev") for

@@ -6,7 +6,7 @@
  * Opening /dev/i2c-N gives a real /dev/null descriptor that this library tracks; read, write and
  * ioctl (I2C_SLAVE, I2C_FUNCS, I2C_RDWR, I2C_SMBUS) on it go to the model, everything else goes to the
  * next library (dlsym RTLD_NEXT), so it stacks with libfake_gpio.so. The fortify and large-file
- * variants of open/read are interposed too (hardware.md §4.1).
+ * variants of open/read are interposed too (docs/hardware.md#testing-without-hardware).
  *
  * Environment (read when the first bus is opened):
  *   FAKE_I2C_BUS=N          emulate only /dev/i2c-N (default: every N)

@@ -1,6 +1,6 @@
 /* fake_i2c model: the MPU-9250 register file with its time-driven FIFO, and the AK8963 behind it
- * (hardware.md §1 and §4.1). Time is lazy: every transaction first produces the samples whose time
- * has come, at the chip's own (off-nominal) clock. */
+ * (docs/hardware.md#mpu-9250-and-ak8963-facts and #testing-without-hardware). Time is lazy: every
+ * transaction first produces the samples whose time has come, at the chip's own (off-nominal) clock. */
 #include <errno.h>
 #include <math.h>
 #include <string.h>
