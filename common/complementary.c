@@ -164,13 +164,15 @@ int complementary_update(complementary_t *c, const est_input_t *sample, est_outp
     int32_t flags = 0;
     if (!c->started || dt <= 0) {
         /* (re)start from the observations; a long gap keeps the heading when there is no field */
-        est_obs_attitude(in.accel, mag, c->ctx.declination_rad, c->q, &c->q);
+        c->heading_known = est_obs_attitude(in.accel, mag, c->ctx.declination_rad, c->q, &c->q) && mag;
         c->e = quat_to_euler(c->q);
         est_obs_tilt(in.accel, &c->acc_lp.roll, &c->acc_lp.pitch);
         est_acc_lp_init(&c->acc_i, c->s.acc_inertial_lp_s);
         c->run_s = 0;
         c->started = true;
     } else {
+        if (mag && !c->heading_known && (c->heading_known = est_obs_set_heading(c->q, *mag, c->ctx.declination_rad, &c->q)))
+            c->e = quat_to_euler(c->q);
         c->run_s += dt;
         flags = c->s.mode == COMPLEMENTARY_PAPER ? update_paper(c, &in, mag, dt) : update_quaternion(c, &in, mag, dt);
     }

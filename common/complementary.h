@@ -55,6 +55,7 @@ typedef struct {
     bool mag_rejected;          /* the last field sample was rejected */
     double run_s;
     bool started;
+    bool heading_known;         /* a field sample has set the heading since the (re)start */
     int32_t flags;              /* of the last estimate (q, bias) */
     int64_t prev_utime;
 } complementary_t;

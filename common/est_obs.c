@@ -55,6 +55,14 @@ bool est_obs_attitude(vec3_t accel, const vec3_t *mag, double declination_rad, q
     return true;
 }
 
+bool est_obs_set_heading(quat_t q, vec3_t mag, double declination_rad, quat_t *out)
+{
+    double err;
+    if (!est_obs_heading_error(quat_rotate(q, mag), declination_rad, &err)) return false;
+    *out = quat_normalize(quat_mul(quat_from_axis_angle(vec3_make(0, 0, 1), -err), q));
+    return true;
+}
+
 bool est_obs_heading_error(vec3_t me, double declination_rad, double *err)
 {
     double h2 = me.x * me.x + me.y * me.y;

@@ -40,6 +40,10 @@ double est_obs_heading(vec3_t mag, double roll, double pitch);
  * tilts), declination turns it true. Without a usable field the yaw of `yaw_from` is kept. Valid at
  * any attitude, including +-90 deg pitch. Returns false (q = yaw_from) when accel is zero. */
 bool est_obs_attitude(vec3_t accel, const vec3_t *mag, double declination_rad, quat_t yaw_from, quat_t *q);
+/* q turned about the vertical so that the field mag (body) points to magnetic north, tilt unchanged:
+ * the heading of a filter that (re)started without a field sample, from its first one. false (q
+ * unchanged) when the field is nearly vertical or zero. */
+bool est_obs_set_heading(quat_t q, vec3_t mag, double declination_rad, quat_t *out);
 
 /* The body-frame rotation vector that moves the estimate toward what the accelerometer says
  * (perpendicular to the vertical; magnitude = tilt error, rad). down = the estimate's vertical in the

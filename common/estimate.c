@@ -13,6 +13,7 @@ const est_limits_t est_default_limits = {
 void est_input_from_imu(const ahrslab_imu_t *m, est_input_t *in)
 {
     in->utime = m->utime;
+    in->seq = m->seq;
     in->gyro = vec3_from_array(m->gyro);
     in->accel = vec3_from_array(m->accel);
     in->mag = vec3_from_array(m->mag);

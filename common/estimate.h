@@ -27,11 +27,14 @@
 #define EST_FLAG_MAG_REJECTED AHRSLAB_ATTITUDE_T_FLAG_MAG_REJECTED
 #define EST_FLAG_NO_MAG AHRSLAB_ATTITUDE_T_FLAG_NO_MAG
 #define EST_FLAG_INPUT_SKIPPED AHRSLAB_ATTITUDE_T_FLAG_INPUT_SKIPPED
+#define EST_FLAG_TIME_SKIPPED AHRSLAB_ATTITUDE_T_FLAG_TIME_SKIPPED
+#define EST_FLAG_TIME_STEP AHRSLAB_ATTITUDE_T_FLAG_TIME_STEP
 
 #define EST_GRAVITY 9.80665 /* m/s^2, standard gravity */
 
 typedef struct {
     int64_t utime;      /* measurement time, us */
+    int64_t seq;        /* sample counter of the source (a jump = lost samples); < 0 or constant = unknown */
     vec3_t gyro;        /* rad/s, body FRD */
     vec3_t accel;       /* specific force, m/s^2, body FRD (level at rest: 0, 0, -g) */
     vec3_t mag;         /* uT, body FRD; meaningful only when mag_valid */

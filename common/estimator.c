@@ -68,6 +68,8 @@ struct estimator {
     estimator_config_t cfg;
     char output_channel[64];
     int64_t skipped;
+    tguard_t time;
+    est_output_t last;
     _Alignas(16) unsigned char state[];
 };
 
@@ -118,6 +120,9 @@ estimator_t *estimator_new(const estimator_config_t *cfg, const est_context_t *c
         for (int i = 9; i < n && e->output_channel[i]; i++)
             e->output_channel[i] = (char)toupper((unsigned char)e->output_channel[i]);
     }
+    tguard_settings_t ts = tguard_default_settings;
+    ts.restart_s = est_default_limits.max_gap_s + 1e-3; /* a restarted source restarts the filter, as a gap does */
+    tguard_init(&e->time, &ts);
     alg->init(e->state, (const char *)&e->cfg + alg->settings_offset, ctx);
     return e;
 }
@@ -126,14 +131,24 @@ void estimator_free(estimator_t *e) { free(e); }
 
 int estimator_update(estimator_t *e, const est_input_t *in, est_output_t *out)
 {
+    int tg = tguard_check(&e->time, in->utime, in->seq);
+    if (tg == TGUARD_SKIP) { /* its utime would freeze or corrupt the integration: the last estimate */
+        e->skipped++;
+        *out = e->last;
+        out->flags |= EST_FLAG_INPUT_SKIPPED | EST_FLAG_TIME_SKIPPED;
+        return -EINVAL;
+    }
     est_input_t local;
-    if (!e->cfg.use_mag && in->mag_valid) {
+    if (e->time.offset_us || (!e->cfg.use_mag && in->mag_valid)) {
         local = *in;
-        local.mag_valid = false;
+        local.utime = tguard_internal(&e->time); /* the time base without the steps */
+        if (!e->cfg.use_mag) local.mag_valid = false;
         in = &local;
     }
     int ret = e->alg->update(e->state, in, out);
     if (ret < 0) e->skipped++;
+    if (tg == TGUARD_STEP) out->flags |= EST_FLAG_TIME_STEP;
+    e->last = *out;
     return ret;
 }
 
@@ -142,5 +157,6 @@ const char *estimator_algorithm(const estimator_t *e) { return e->alg->name; }
 const char *estimator_output_channel(const estimator_t *e) { return e->output_channel; }
 const char *estimator_input_channel(const estimator_t *e) { return e->cfg.input_channel; }
 int64_t estimator_skipped(const estimator_t *e) { return e->skipped; }
+const tguard_t *estimator_time(const estimator_t *e) { return &e->time; }
 
 const char *estimator_algorithm_name(int i) { return i >= 0 && (size_t)i < N_ALGS ? REGISTRY[i].name : NULL; }

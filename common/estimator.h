@@ -22,6 +22,7 @@
 #include "estimate.h"
 #include "kalman.h"
 #include "tilt.h"
+#include "timeguard.h"
 
 #define ESTIMATOR_ALGORITHMS(X) \
     X(tilt)                     \
@@ -61,14 +62,17 @@ estimator_t *estimator_new(const estimator_config_t *cfg, const est_context_t *c
 void estimator_free(estimator_t *e);
 
 /* One sample: 0, or -EINVAL when it was skipped (out then holds the last estimate with
- * EST_FLAG_INPUT_SKIPPED; see estimate.h). */
+ * EST_FLAG_INPUT_SKIPPED; see estimate.h). The input's time goes through a timeguard first: a sample
+ * whose utime is out of sequence is skipped (EST_FLAG_TIME_SKIPPED), a confirmed step of its clock is
+ * crossed at the stream's sample rate (EST_FLAG_TIME_STEP), so one bad stamp cannot freeze the filter. */
 int estimator_update(estimator_t *e, const est_input_t *in, est_output_t *out);
 
 const char *estimator_name(const estimator_t *e);        /* the instance name */
 const char *estimator_algorithm(const estimator_t *e);   /* the algorithm name */
 const char *estimator_output_channel(const estimator_t *e);
 const char *estimator_input_channel(const estimator_t *e);
-int64_t estimator_skipped(const estimator_t *e);         /* samples skipped so far */
+int64_t estimator_skipped(const estimator_t *e);         /* samples skipped so far (time skips included) */
+const tguard_t *estimator_time(const estimator_t *e);    /* the input's time checks: skipped, outliers, steps */
 
 /* Name of registry entry i, NULL past the end. */
 const char *estimator_algorithm_name(int i);

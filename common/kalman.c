@@ -250,7 +250,7 @@ int kalman_update(kalman_t *k, const est_input_t *sample, est_output_t *out)
     const vec3_t *mag = est_mag_hold_update(&k->mag, &in, k->s.checks.mag_timeout_s);
     int32_t flags = 0;
     if (!k->started || dt <= 0) {
-        est_obs_attitude(in.accel, mag, k->ctx.declination_rad, k->q, &k->q);
+        k->heading_known = est_obs_attitude(in.accel, mag, k->ctx.declination_rad, k->q, &k->q) && mag;
         euler_t e = quat_to_euler(k->q);
         reset_axes(k);
         est_acc_lp_init(&k->acc_i, k->s.acc_inertial_lp_s);
@@ -259,6 +259,9 @@ int kalman_update(kalman_t *k, const est_input_t *sample, est_output_t *out)
         k->run_s = 0;
         k->started = true;
     } else {
+        if (mag && !k->heading_known && (k->heading_known = est_obs_set_heading(k->q, *mag, k->ctx.declination_rad, &k->q)) &&
+            k->s.mode == KALMAN_PAPER)
+            k->ax[2].x[0] = quat_to_euler(k->q).yaw;
         k->run_s += dt;
         flags = k->s.mode == KALMAN_PAPER ? update_paper(k, &in, mag, dt) : update_quaternion(k, &in, mag, dt);
     }

@@ -64,6 +64,7 @@ typedef struct {
     bool mag_rejected;          /* the last field sample was rejected */
     double run_s;
     bool started;
+    bool heading_known;         /* a field sample has set the heading since the (re)start */
     int32_t flags;              /* of the last estimate (q, P, bias) */
     int64_t prev_utime;
 } kalman_t;

@@ -21,7 +21,8 @@ typedef struct {
     estimator_t *est;
     bus_t *bus;
     int64_t seq_out, last_in_seq, last_in_ns, n_in;
-    bool have_seq;
+    bool have_seq, time_doubt;
+    int64_t last_utime;          /* of the last input */
 } app_t;
 
 static app_t A;
@@ -40,6 +41,23 @@ static int on_option(const char *name, const char *arg, void *user)
     return 0;
 }
 
+/* DEGRADED while samples are skipped for their time; the counts stay in the detail after */
+static void check_time(app_t *a)
+{
+    const tguard_t *g = estimator_time(a->est);
+    if (tguard_doubtful(g) == a->time_doubt) return;
+    a->time_doubt = tguard_doubtful(g);
+    if (a->time_doubt)
+        bus_set_state(a->bus, AHRSLAB_STATUS_T_STATE_DEGRADED,
+                      "%s: utime %lld is out of sequence (the last good one %lld): skipping until the time is "
+                      "in sequence again or a clock step is confirmed", a->cfg.input_channel, (long long)a->last_utime,
+                      (long long)g->last_utime);
+    else
+        bus_set_state(a->bus, AHRSLAB_STATUS_T_STATE_RUNNING, "%s: time in sequence again; %lld samples skipped for "
+                      "their time (%lld isolated outliers), %lld clock steps", a->cfg.input_channel,
+                      (long long)g->skipped, (long long)g->outliers, (long long)g->steps);
+}
+
 static void on_imu(const lcm_recv_buf_t *rb, const char *chan, const ahrslab_imu_t *m, void *user)
 {
     (void)rb;
@@ -51,16 +69,18 @@ static void on_imu(const lcm_recv_buf_t *rb, const char *chan, const ahrslab_imu
     if (a->have_seq && m->seq > a->last_in_seq + 1) bus_count_dropped(a->bus, m->seq - a->last_in_seq - 1);
     a->last_in_seq = m->seq;
     a->have_seq = true;
-    if (bus_state(a->bus) == AHRSLAB_STATUS_T_STATE_DEGRADED)
+    if (bus_state(a->bus) == AHRSLAB_STATUS_T_STATE_DEGRADED && !a->time_doubt)
         bus_set_state(a->bus, AHRSLAB_STATUS_T_STATE_RUNNING, "IMU samples on %s again", a->cfg.input_channel);
 
     est_input_t in;
     est_output_t out;
     est_input_from_imu(m, &in);
+    a->last_utime = m->utime;
     int64_t t0 = timebase_cpu_ns();
     int ret = estimator_update(a->est, &in, &out);
     int64_t cpu = timebase_cpu_ns() - t0;
     if (ret < 0) bus_count_dropped(a->bus, 1);
+    check_time(a);
 
     ahrslab_attitude_t msg;
     est_output_to_attitude(&out, m->utime, a->seq_out++, estimator_name(a->est), cpu, &msg);

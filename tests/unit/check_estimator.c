@@ -239,27 +239,52 @@ START_TEST(bad_input_skipped_and_counted)
         est_output_t good = run_static(e, q, 50, 0), o;
         int64_t t = 1000000 + 49 * 5000;
         est_input_t bad[4];
-        for (int i = 0; i < 4; i++) bad[i] = syn_sample(t + 5000, q, vec3_make(0, 0, 0), 0);
+        for (int i = 0; i < 4; i++) bad[i] = syn_sample(t + 5000 * (i + 1), q, vec3_make(0, 0, 0), 0);
         bad[0].gyro.x = NAN;
         bad[1].accel.z = INFINITY;
         bad[2].accel.y = 1e7;
         bad[3].utime = t - 1; /* time going backwards */
         for (int i = 0; i < 4; i++) {
             ck_assert_int_eq(estimator_update(e, &bad[i], &o), -EINVAL);
-            /* the last estimate, unchanged, with the flag added */
-            ck_assert_int_eq(o.flags, good.flags | EST_FLAG_INPUT_SKIPPED);
+            /* the last estimate, unchanged, with the flag added (and the time's for the time) */
+            ck_assert_int_eq(o.flags, good.flags | EST_FLAG_INPUT_SKIPPED | (i == 3 ? EST_FLAG_TIME_SKIPPED : 0));
             assert_finite(&o);
             ck_assert(!memcmp(&o.q, &good.q, sizeof o.q) && !memcmp(&o.rpy_sigma, &good.rpy_sigma, sizeof o.rpy_sigma) &&
                       !memcmp(&o.gyro_bias, &good.gyro_bias, sizeof o.gyro_bias));
         }
         ck_assert_int_eq(estimator_skipped(e), 4);
         /* a bad magnetometer alone does not skip the sample */
-        est_input_t m = syn_sample(t + 5000, q, vec3_make(0, 0, 0), 0);
+        est_input_t m = syn_sample(t + 20000, q, vec3_make(0, 0, 0), 0);
         m.mag.x = NAN;
         ck_assert_int_eq(estimator_update(e, &m, &o), 0);
         assert_finite(&o);
         ck_assert(!(o.flags & EST_FLAG_INPUT_SKIPPED));
         ck_assert_int_eq(estimator_skipped(e), 4);
+        estimator_free(e);
+    }
+}
+END_TEST
+
+/* a (re)start on a sample without a field reading takes the heading from the first one that comes
+ * (the MPU-9250 reads its magnetometer on one sample in ten): before, kalman and complementary kept the
+ * heading they started with and the gate held them there */
+START_TEST(heading_from_the_first_field_after_a_start_without_one)
+{
+    quat_t q = quat_from_euler(euler_make(0.2, -0.1, 2.0));
+    for (int v = 0; v < NV; v++) {
+        estimator_t *e = make(&VARIANTS[v], 0, true);
+        est_output_t o;
+        for (int round = 0; round < 2; round++) { /* the start, then a restart after a 2 s gap */
+            int64_t t0 = 1000000 + round * 3000000;
+            for (int k = 0; k < 400; k++) {
+                est_input_t in = syn_sample(t0 + k * 5000, q, vec3_make(0, 0, 0), 0);
+                in.mag_valid = k % 10 == 3; /* no field on the first samples */
+                /* without seq, the gap is taken for a clock step only once it persists (timeguard.h) */
+                ck_assert_int_eq(estimator_update(e, &in, &o), round && k < tguard_default_settings.confirm - 1 ? -EINVAL : 0);
+            }
+            ck_assert_msg(syn_err_deg(o.q, q) < 1.0, "%s, %s: %.2f deg off", VARIANTS[v].label,
+                          round ? "restart" : "start", syn_err_deg(o.q, q));
+        }
         estimator_free(e);
     }
 }
@@ -558,6 +583,7 @@ static Suite *estimator_suite(void)
     tcase_add_test(tc, stale_magnetometer_is_6d);
     tcase_add_test(tc, bad_input_skipped_and_counted);
     tcase_add_test(tc, skipped_before_the_first_sample);
+    tcase_add_test(tc, heading_from_the_first_field_after_a_start_without_one);
     suite_add_tcase(s, tc);
     tc = tcase_create("behaviour");
     tcase_set_timeout(tc, 60);
