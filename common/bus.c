@@ -17,6 +17,20 @@
 #define MAX_TIMERS 16
 #define MAX_OWNED 64
 #define HEARTBEAT_NS 1000000000LL
+#define MAX_BAD_CHANNELS 16
+#define BAD_LOG_NS 5000000000LL /* malformed messages: one log line per channel this often at most */
+
+typedef struct {
+    char channel[64];        /* "" = every other channel, once the table is full */
+    int64_t n, logged_n, logged_ns;
+} bad_t;
+
+typedef struct {
+    bus_t *bus;
+    msgtype_id_t id;
+    void (*fn)(void);
+    void *user;
+} typed_sub_t;
 
 typedef struct {
     int fd;
@@ -49,7 +63,9 @@ struct bus {
     int nowned;
     int8_t state;
     char detail[256];
-    int64_t msgs_in, msgs_out, dropped;
+    int64_t msgs_in, msgs_out, dropped, malformed;
+    bad_t bad[MAX_BAD_CHANNELS];
+    int nbad;
     int64_t last_hb_ns, last_hb_out, last_hb_in;
     double rate_hz;
 };
@@ -124,6 +140,7 @@ void bus_free(bus_t *bus)
 
 lcm_t *bus_lcm(bus_t *bus) { return bus->lcm; }
 const char *bus_url(const bus_t *bus) { return bus->url; }
+const char *bus_instance(const bus_t *bus) { return bus->instance; }
 
 lcm_subscription_t *bus_subscribe_raw(bus_t *bus, const char *channel_regex, lcm_msg_handler_t fn, void *user)
 {
@@ -132,10 +149,71 @@ lcm_subscription_t *bus_subscribe_raw(bus_t *bus, const char *channel_regex, lcm
     return s;
 }
 
-void bus_own_subscription(bus_t *bus, void *typed_subscription)
+void bus_count_malformed(bus_t *bus, const char *channel, size_t len, const char *expected)
 {
-    /* past the limit the wrapper stays allocated until exit: a bounded leak, never a crash */
-    if (bus->nowned < MAX_OWNED) bus->owned[bus->nowned++] = typed_subscription;
+    bus->malformed++;
+    bus->dropped++;
+    int i = 0; /* the channel's row; the last row ("") counts every channel that found the table full */
+    while (i < bus->nbad && bus->bad[i].channel[0] && strcmp(bus->bad[i].channel, channel)) i++;
+    if (i == bus->nbad)
+        snprintf(bus->bad[bus->nbad++].channel, sizeof bus->bad[i].channel, "%s", i < MAX_BAD_CHANNELS - 1 ? channel : "");
+    bad_t *b = &bus->bad[i];
+    if (b->n++ == 0) {
+        log_warn("%s: a malformed message (%zu bytes, not a whole %s): dropped; more are counted on STATUS", channel,
+                 len, expected);
+        b->logged_n = 1;
+        b->logged_ns = timebase_mono_ns();
+    }
+}
+
+int64_t bus_malformed(const bus_t *bus) { return bus->malformed; }
+
+bool bus_malformed_channel(const bus_t *bus, int i, const char **channel, int64_t *n)
+{
+    if (i < 0 || i >= bus->nbad) return false;
+    *channel = bus->bad[i].channel;
+    *n = bus->bad[i].n;
+    return true;
+}
+
+static void on_typed(const lcm_recv_buf_t *rb, const char *channel, void *user)
+{
+    typed_sub_t *t = user;
+    msgtype_any_t m;
+    if (msgtype_decode(t->id, rb->data, rb->data_size, &m) < 0) {
+        bus_count_malformed(t->bus, channel, rb->data_size, msgtype_info(t->id)->name);
+        return;
+    }
+    switch (t->id) { /* back to the handler's own type (a cast there and back is well defined) */
+    case MSGTYPE_IMU: ((ahrslab_imu_t_handler_t)t->fn)(rb, channel, &m.imu, t->user); break;
+    case MSGTYPE_ENCODER: ((ahrslab_encoder_t_handler_t)t->fn)(rb, channel, &m.encoder, t->user); break;
+    case MSGTYPE_ATTITUDE: ((ahrslab_attitude_t_handler_t)t->fn)(rb, channel, &m.attitude, t->user); break;
+    case MSGTYPE_ATTITUDE_ERROR:
+        ((ahrslab_attitude_error_t_handler_t)t->fn)(rb, channel, &m.attitude_error, t->user);
+        break;
+    case MSGTYPE_MAG_CALIBRATION:
+        ((ahrslab_mag_calibration_t_handler_t)t->fn)(rb, channel, &m.mag_calibration, t->user);
+        break;
+    case MSGTYPE_STATUS: ((ahrslab_status_t_handler_t)t->fn)(rb, channel, &m.status, t->user); break;
+    default: break;
+    }
+    msgtype_free(t->id, &m);
+}
+
+lcm_subscription_t *bus_subscribe_typed(bus_t *bus, msgtype_id_t id, const char *channel_regex, void (*fn)(void),
+                                        void *user)
+{
+    if (bus->nowned == MAX_OWNED) return NULL;
+    typed_sub_t *t = malloc(sizeof *t);
+    if (!t) return NULL;
+    *t = (typed_sub_t){bus, id, fn, user};
+    lcm_subscription_t *s = bus_subscribe_raw(bus, channel_regex, on_typed, t);
+    if (!s) {
+        free(t);
+        return NULL;
+    }
+    bus->owned[bus->nowned++] = t;
+    return s;
 }
 
 int bus_watch_fd(bus_t *bus, int fd, bus_fd_fn fn, void *user)
@@ -205,9 +283,21 @@ bool bus_stopping(bus_t *bus)
     return bus->stop;
 }
 
+/* the detail (the service's, or its status hook's), with the malformed messages per channel after it */
+static const char *status_detail(const bus_t *bus, const char *detail, char *buf, size_t n)
+{
+    if (!bus->malformed) return detail;
+    size_t len = (size_t)snprintf(buf, n, "%s%smalformed:", detail, detail[0] ? "; " : "");
+    for (int i = 0; i < bus->nbad && len < n; i++)
+        len += (size_t)snprintf(buf + len, n - len, " %s %lld", bus->bad[i].channel[0] ? bus->bad[i].channel : "(others)",
+                                (long long)bus->bad[i].n);
+    return buf;
+}
+
 int bus_publish_status(bus_t *bus)
 {
     if (!bus->status_channel[0]) return 0;
+    char detail[512];
     ahrslab_status_t st = {
         .utime = timebase_utime_now(),
         .service = bus->service,
@@ -221,6 +311,7 @@ int bus_publish_status(bus_t *bus)
         .detail = bus->detail,
     };
     if (bus->status_fn) bus->status_fn(bus, &st, bus->status_user);
+    st.detail = (char *)status_detail(bus, st.detail, detail, sizeof detail);
     return ahrslab_status_t_publish(bus->lcm, bus->status_channel, &st);
 }
 
@@ -233,6 +324,15 @@ static void heartbeat(bus_t *bus, void *user)
         /* the rate of what the service produces; a pure consumer shows its input rate */
         int64_t d = bus->msgs_out ? bus->msgs_out - bus->last_hb_out : bus->msgs_in - bus->last_hb_in;
         bus->rate_hz = (double)d / dt;
+    }
+    for (int i = 0; i < bus->nbad; i++) {
+        bad_t *b = &bus->bad[i];
+        if (b->n > b->logged_n && now - b->logged_ns >= BAD_LOG_NS) {
+            log_warn("%s: %lld more malformed messages (%lld in all)", b->channel[0] ? b->channel : "(other channels)",
+                     (long long)(b->n - b->logged_n), (long long)b->n);
+            b->logged_n = b->n;
+            b->logged_ns = now;
+        }
     }
     bus->last_hb_ns = now;
     bus->last_hb_out = bus->msgs_out;

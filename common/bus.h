@@ -14,6 +14,7 @@
 #include <stdint.h>
 
 #include "ahrslab_status_t.h"
+#include "msgtype.h"
 
 #define BUS_DEFAULT_URL "udpm://239.255.76.67:7667?ttl=0"
 /* Per-subscription queue: LCM 1.3.1's default of 30 drops bursts at 1 kHz
@@ -35,23 +36,36 @@ void bus_free(bus_t *bus);
 
 lcm_t *bus_lcm(bus_t *bus);
 const char *bus_url(const bus_t *bus);   /* the URL actually used */
+const char *bus_instance(const bus_t *bus); /* the instance name on STATUS */
 
-/* Subscribes a raw handler with BUS_QUEUE_CAPACITY; NULL on failure. */
+/* Subscribes a raw handler with BUS_QUEUE_CAPACITY; NULL on failure. A raw handler decodes with
+ * msgtype_decode and reports what it cannot decode with bus_count_malformed. */
 lcm_subscription_t *bus_subscribe_raw(bus_t *bus, const char *channel_regex, lcm_msg_handler_t fn, void *user);
-/* Typed form: BUS_SUBSCRIBE(bus, ahrslab_imu_t, "IMU_RAW", on_imu, ctx) -> ahrslab_imu_t_subscription_t*
- * The bus owns the subscription and frees it in bus_free(); do not call <type>_unsubscribe on it. */
-#define BUS_SUBSCRIBE(bus, type, chan, fn, user)                                            \
-    __extension__({                                                                          \
-        type##_subscription_t *bus_s_ = type##_subscribe(bus_lcm(bus), (chan), (fn), (user)); \
-        if (bus_s_) {                                                                         \
-            type##_subscription_set_queue_capacity(bus_s_, BUS_QUEUE_CAPACITY);               \
-            bus_own_subscription((bus), bus_s_);                                              \
-        }                                                                                     \
-        bus_s_;                                                                               \
+/* Typed form: BUS_SUBSCRIBE(bus, ahrslab_imu_t, "IMU_RAW", on_imu, ctx), with the handler lcm-gen's
+ * <type>_handler_t. Each message is checked and decoded by msgtype_decode (never lcm-gen's handler):
+ * one that is not a whole, well-formed message of the type is counted with bus_count_malformed and
+ * dropped, with nothing left allocated. The bus owns the subscription. NULL on failure. */
+#define BUS_SUBSCRIBE(bus, type, chan, fn, user)                                                              \
+    __extension__({                                                                                            \
+        type##_handler_t bus_h_ = (fn); /* the handler's type is checked here */                              \
+        bus_subscribe_typed((bus), _Generic((type *)0, ahrslab_imu_t *: MSGTYPE_IMU,                          \
+                                            ahrslab_encoder_t *: MSGTYPE_ENCODER,                              \
+                                            ahrslab_attitude_t *: MSGTYPE_ATTITUDE,                            \
+                                            ahrslab_attitude_error_t *: MSGTYPE_ATTITUDE_ERROR,                \
+                                            ahrslab_mag_calibration_t *: MSGTYPE_MAG_CALIBRATION,              \
+                                            ahrslab_status_t *: MSGTYPE_STATUS),                               \
+                            (chan), (void (*)(void))bus_h_, (user));                                           \
     })
-/* lcm-gen's typed subscriptions are a malloc'd wrapper that lcm_destroy() does not free; the bus
- * keeps them and frees them after lcm_destroy(). Used by BUS_SUBSCRIBE. */
-void bus_own_subscription(bus_t *bus, void *typed_subscription);
+/* What BUS_SUBSCRIBE calls: fn is the <type>_handler_t of type id, cast to void (*)(void). */
+lcm_subscription_t *bus_subscribe_typed(bus_t *bus, msgtype_id_t id, const char *channel_regex, void (*fn)(void),
+                                        void *user);
+/* A message on channel that could not be decoded as `expected` (a type name): counted per channel in
+ * STATUS (dropped, and the detail) and logged, the first one at once, then a count every 5 s. */
+void bus_count_malformed(bus_t *bus, const char *channel, size_t len, const char *expected);
+/* Malformed messages so far on all channels; those of the i-th channel that had any (false past the
+ * last; channel "" counts the channels beyond the 15 named). */
+int64_t bus_malformed(const bus_t *bus);
+bool bus_malformed_channel(const bus_t *bus, int i, const char **channel, int64_t *n);
 
 /* Calls fn whenever fd is readable. At most 16 fds. Returns 0 or -ENOSPC. */
 int bus_watch_fd(bus_t *bus, int fd, bus_fd_fn fn, void *user);

@@ -448,6 +448,17 @@ static void print_help_at(FILE *out, const cfg_field_t *fields, const char *pref
 
 void cfg_print_help(FILE *f, const cfg_field_t *fields) { print_help_at(f, fields, ""); }
 
+void cfg_json_string(FILE *f, const char *s)
+{
+    fputc('"', f);
+    for (; *s; s++) {
+        if (*s == '"' || *s == '\\') fprintf(f, "\\%c", *s);
+        else if ((unsigned char)*s < 0x20) fprintf(f, "\\u%04x", *s);
+        else fputc(*s, f);
+    }
+    fputc('"', f);
+}
+
 int cfg_resolve_path(const char *base, const char *rel, char *out, size_t outsz)
 {
     int n;

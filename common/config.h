@@ -119,6 +119,8 @@ void cfg_exit(const cfg_error_t *err) __attribute__((noreturn));
 
 /* Writes one line per key: path, type, unit, range, default and help (for --help-config and docs). */
 void cfg_print_help(FILE *f, const cfg_field_t *fields);
+/* Writes s as a JSON string (quoted, with ", \ and control characters escaped). */
+void cfg_json_string(FILE *f, const char *s);
 
 /* Resolves `rel` against the directory of the file `base` (absolute `rel` is kept). Returns 0 or
  * -ENAMETOOLONG. */

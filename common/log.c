@@ -27,15 +27,29 @@ void log_set_level(log_level_t level) { g_level = level; }
 log_level_t log_get_level(void) { return g_level; }
 const char *log_service(void) { return g_service; }
 
+const char *log_escape(const char *s, char *buf, size_t n)
+{
+    size_t k = 0;
+    for (; s && *s && k + 5 < n; s++) {
+        unsigned char c = (unsigned char)*s;
+        if (c < 0x20 || c == 0x7f) k += (size_t)snprintf(buf + k, n - k, "\\x%02x", c);
+        else buf[k++] = (char)c;
+    }
+    if (n) buf[k < n ? k : n - 1] = '\0';
+    return buf;
+}
+
 void log_vmsg(log_level_t level, const char *fmt, va_list ap)
 {
     static const char *const tags[] = {"", "warning: ", "", "debug: "};
     if (level > g_level) return;
-    char line[1024];
-    int n = snprintf(line, sizeof line, "%s: %s", g_service, tags[level]);
-    if (n < 0) return;
-    if ((size_t)n < sizeof line) vsnprintf(line + n, sizeof line - (size_t)n, fmt, ap);
+    char msg[1024], line[1200];
+    vsnprintf(msg, sizeof msg, fmt, ap);
+    /* a message may quote what came from the bus or a file: no control character may start a line of
+     * its own (a forged "STATUS ..." line in a log that a launcher reads) */
+    char safe[1100];
     /* one write per line, so lines from several threads or processes do not interleave */
+    snprintf(line, sizeof line, "%s: %s%s", g_service, tags[level], log_escape(msg, safe, sizeof safe));
     fprintf(stderr, "%s\n", line);
 }
 

@@ -6,6 +6,7 @@
 #include <string.h>
 
 #include "atomic_file.h"
+#include "config.h"
 #include "log.h"
 
 const char *const metrics_names[METRICS_N] = {"roll", "pitch", "yaw", "heading", "inclination", "total"};
@@ -46,6 +47,7 @@ struct metrics {
     } *pending;           /* ring of estimates newer than the newest reference */
     int phead, npend;
     acc_t acc[METRICS_N];
+    acc_t acc_unv[3];        /* roll, pitch, yaw against an unverified reference */
     kept_t *kept;
     size_t nkept, capkept;
     double sin_sum, cos_sum; /* circular mean of the heading (or yaw) differences */
@@ -113,6 +115,7 @@ metrics_t *metrics_new(const metrics_settings_t *s)
     m->pending = calloc((size_t)s->pending_capacity, sizeof *m->pending);
     bool ok = m->refs && m->pending;
     for (int i = 0; i < METRICS_N; i++) ok = ok && (m->acc[i].hist = calloc(HIST_BINS, sizeof(uint32_t)));
+    for (int i = 0; i < 3; i++) ok = ok && (m->acc_unv[i].hist = calloc(HIST_BINS, sizeof(uint32_t)));
     if (!ok) {
         metrics_free(m);
         errno = ENOMEM;
@@ -125,6 +128,7 @@ void metrics_free(metrics_t *m)
 {
     if (!m) return;
     for (int i = 0; i < METRICS_N; i++) free(m->acc[i].hist);
+    for (int i = 0; i < 3; i++) free(m->acc_unv[i].hist);
     free(m->refs);
     free(m->pending);
     free(m->kept);
@@ -135,6 +139,13 @@ void metrics_on_sample(metrics_t *m, metrics_sample_fn fn, void *user)
 {
     m->fn = fn;
     m->user = user;
+}
+
+/* finite and of unit norm within METRICS_UNIT_TOL (a NaN fails the comparison) */
+static bool unit_quat(quat_t q)
+{
+    double n = sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
+    return fabs(n - 1) <= METRICS_UNIT_TOL;
 }
 
 static metrics_ref_t *ref_at(metrics_t *m, int i) { return &m->refs[(m->head + i) % m->s.ref_capacity]; }
@@ -196,6 +207,7 @@ static bool interpolate_axes(metrics_t *m, int lo, int64_t t, metrics_ref_t *r)
         double f = rb->utime > ra->utime ? (double)(t - ra->utime) / (double)(rb->utime - ra->utime) : 0.0;
         r->angle[i] = angle_wrap_pi(ra->angle[i] + f * angle_diff(rb->angle[i], ra->angle[i]));
         r->axis_valid[i] = any = true;
+        r->unverified[i] = ra->unverified[i] || rb->unverified[i];
     }
     if (!any) {
         if (gap) m->counts.unpaired++;
@@ -224,6 +236,7 @@ static void score(metrics_t *m, int64_t t, quat_t q, const metrics_ref_t *r)
         if (i == 2) yaw = d;
         smp.err[i] = fabs(d);
         smp.valid[i] = true;
+        smp.unverified = smp.unverified || r->unverified[i];
     }
     if (r->full) {
         quat_t qe = quat_mul(q, quat_conj(r->q));
@@ -258,8 +271,9 @@ static void score(metrics_t *m, int64_t t, quat_t q, const metrics_ref_t *r)
         smp.err[METRICS_TOTAL] =
             off == 0 ? 2 * acos(fmin(1.0, w_err)) : total_without(smp.err[METRICS_INCLINATION], heading, off);
     }
+    if (smp.unverified) m->counts.unverified++;
     for (int i = 0; i < METRICS_N; i++)
-        if (smp.valid[i]) acc_add(&m->acc[i], smp.err[i]);
+        if (smp.valid[i]) acc_add(i < 3 && r->unverified[i] ? &m->acc_unv[i] : &m->acc[i], smp.err[i]);
     if (m->fn) m->fn(&smp, m->user);
 }
 
@@ -304,8 +318,10 @@ static void drain_pending(metrics_t *m, bool final)
 int metrics_add_reference(metrics_t *m, const metrics_ref_t *in)
 {
     metrics_ref_t full = *in, *ref = &full;
-    if (ref->full) { /* its Euler angles once, not per estimate; axis_valid false = dropped out (NaN) */
-        bool ok = isfinite(ref->q.w) && isfinite(ref->q.x) && isfinite(ref->q.y) && isfinite(ref->q.z);
+    if (ref->full) { /* its Euler angles once, not per estimate; axis_valid false = dropped out */
+        bool ok = unit_quat(ref->q);
+        if (ok) ref->q = quat_normalize(ref->q);
+        else m->counts.ref_gaps++;
         euler_t e = ok ? quat_to_euler(ref->q) : euler_make(0, 0, 0);
         for (int i = 0; i < 3; i++) {
             ref->angle[i] = e.v[i];
@@ -348,6 +364,11 @@ int metrics_add_reference(metrics_t *m, const metrics_ref_t *in)
 int metrics_add_estimate(metrics_t *m, int64_t utime, quat_t q)
 {
     m->counts.estimates++;
+    if (!unit_quat(q)) { /* fmin(1, NaN) is 1: a NaN estimate would score as perfect */
+        m->counts.malformed++;
+        return -EINVAL;
+    }
+    q = quat_normalize(q);
     if (m->npend == 0 && pair(m, utime, q, false)) return 0;
     if (m->npend == m->s.pending_capacity) { /* the oldest waited too long */
         m->phead = (m->phead + 1) % m->s.pending_capacity;
@@ -386,40 +407,76 @@ void metrics_stats(const metrics_t *m, metrics_stat_t out[METRICS_N])
     free(hist);
 }
 
-metrics_counts_t metrics_counts(const metrics_t *m) { return m->counts; }
-
-static void json_string(FILE *f, const char *s)
+void metrics_unverified_stats(const metrics_t *m, metrics_stat_t out[3])
 {
-    fputc('"', f);
-    for (; *s; s++) {
-        if (*s == '"' || *s == '\\') fprintf(f, "\\%c", *s);
-        else if ((unsigned char)*s < 0x20) fprintf(f, "\\u%04x", *s);
-        else fputc(*s, f);
-    }
-    fputc('"', f);
+    for (int i = 0; i < 3; i++) out[i] = acc_stat(&m->acc_unv[i]);
 }
 
-static void write_rows(FILE *f, const char *source, const char *reference, const metrics_row_t *rows, int n)
+metrics_counts_t metrics_counts(const metrics_t *m) { return m->counts; }
+
+
+static void write_integrity(FILE *f, const refcheck_counts_t *rc, int64_t unverified)
 {
+    fprintf(f, "\"reference_integrity\": {\"events\": %lld, \"unverified_samples\": %lld, \"first_event_utime\": %lld",
+            rc ? (long long)rc->events : 0LL, (long long)unverified, rc ? (long long)rc->first_event_utime : -1LL);
+    for (int i = 0; i < REFCHECK_EV_N && rc && rc->events; i++)
+        if (rc->by_cause[i]) fprintf(f, ", \"%s\": %lld", refcheck_event_names[i], (long long)rc->by_cause[i]);
+    fprintf(f, "}");
+}
+
+static void write_stat(FILE *f, const char *name, const metrics_stat_t *st)
+{
+    fprintf(f, "\"%s\": {\"rmse_deg\": %.6f, \"mean_abs_deg\": %.6f, \"max_abs_deg\": %.6f, \"p95_abs_deg\": %.6f}", name,
+            st->rmse / ROT_DEG, st->mean_abs / ROT_DEG, st->max_abs / ROT_DEG, st->p95_abs / ROT_DEG);
+}
+
+static void write_rows(FILE *f, const char *source, const char *reference, const metrics_row_t *rows, int n,
+                       const metrics_channel_count_t *bad, int nbad)
+{
+    const refcheck_counts_t *rc = n > 0 ? rows[0].refs : NULL; /* every row has the same references */
+    int64_t unverified = 0;
+    for (int r = 0; r < n; r++) unverified += metrics_counts(rows[r].m).unverified;
     fprintf(f, "{\"source\": ");
-    json_string(f, source ? source : "");
+    cfg_json_string(f, source ? source : "");
     fprintf(f, ", \"reference\": ");
-    json_string(f, reference ? reference : "");
-    fprintf(f, ", \"algorithms\": {");
+    cfg_json_string(f, reference ? reference : "");
+    fprintf(f, ",\n \"malformed_messages\": {");
+    for (int i = 0; i < nbad; i++) {
+        fprintf(f, "%s", i ? ", " : "");
+        cfg_json_string(f, bad[i].channel);
+        fprintf(f, ": %lld", (long long)bad[i].n);
+    }
+    fprintf(f, "},\n \"reference_time\": {\"skipped\": %lld, \"steps\": %lld},\n ",
+            rc ? (long long)rc->time_skipped : 0LL, rc ? (long long)rc->time_steps : 0LL);
+    write_integrity(f, rc, unverified);
+    fprintf(f, ",\n \"algorithms\": {");
     for (int r = 0; r < n; r++) {
         metrics_stat_t st[METRICS_N];
         metrics_stats(rows[r].m, st);
         metrics_counts_t c = metrics_counts(rows[r].m);
         fprintf(f, "%s\n  ", r ? "," : "");
-        json_string(f, rows[r].name);
+        cfg_json_string(f, rows[r].name);
         fprintf(f, ": {\"samples\": %lld, \"skipped\": %lld, \"scored\": %lld, \"unpaired\": %lld",
                 (long long)rows[r].samples, (long long)rows[r].skipped, (long long)c.scored, (long long)c.unpaired);
+        fprintf(f, ", \"malformed\": %lld, \"time_skipped\": %lld, \"time_steps\": %lld, \"reference_gaps\": %lld,\n    ",
+                (long long)c.malformed, (long long)rows[r].time_skipped, (long long)rows[r].time_steps,
+                (long long)c.ref_gaps);
+        write_integrity(f, rows[r].refs, c.unverified);
         for (int i = 0; i < METRICS_N; i++) {
             if (!st[i].n) continue;
-            fprintf(f, ",\n    \"%s\": {\"rmse_deg\": %.6f, \"mean_abs_deg\": %.6f, \"max_abs_deg\": %.6f, "
-                       "\"p95_abs_deg\": %.6f}",
-                    metrics_names[i], st[i].rmse / ROT_DEG, st[i].mean_abs / ROT_DEG, st[i].max_abs / ROT_DEG,
-                    st[i].p95_abs / ROT_DEG);
+            fprintf(f, ",\n    ");
+            write_stat(f, metrics_names[i], &st[i]);
+        }
+        if (c.unverified) {
+            metrics_stat_t u[3];
+            metrics_unverified_stats(rows[r].m, u);
+            fprintf(f, ",\n    \"unverified\": {");
+            for (int i = 0, k = 0; i < 3; i++)
+                if (u[i].n) {
+                    fprintf(f, "%s", k++ ? ", " : "");
+                    write_stat(f, metrics_names[i], &u[i]);
+                }
+            fprintf(f, "}");
         }
         if (rows[r].m->s.heading_offset != METRICS_OFFSET_NONE)
             fprintf(f, ",\n    \"heading_offset_deg\": %.6f", metrics_heading_offset(rows[r].m) / ROT_DEG);
@@ -431,13 +488,13 @@ static void write_rows(FILE *f, const char *source, const char *reference, const
 }
 
 int metrics_write_summary(const char *path, const char *source, const char *reference, const metrics_row_t *rows,
-                          int n)
+                          int n, const metrics_channel_count_t *malformed, int nmalformed)
 {
     char *text = NULL, err[600];
     size_t len = 0;
     FILE *f = open_memstream(&text, &len);
     if (!f) return -ENOMEM;
-    write_rows(f, source, reference, rows, n);
+    write_rows(f, source, reference, rows, n, malformed, nmalformed);
     if (fclose(f) != 0) {
         free(text);
         return -ENOMEM;
@@ -446,6 +503,46 @@ int metrics_write_summary(const char *path, const char *source, const char *refe
     if (ret < 0) log_error("%s", err);
     free(text);
     return ret;
+}
+
+/* the doubts behind the figures of a table, one line each (nothing when there are none) */
+static void print_warnings(FILE *f, const metrics_row_t *rows, int n)
+{
+    for (int r = 0; r < n; r++) {
+        metrics_counts_t c = metrics_counts(rows[r].m);
+        if (c.malformed)
+            fprintf(f, "warning: %s: %lld estimates with a NaN or non-unit quaternion were not scored\n", rows[r].name,
+                    (long long)c.malformed);
+        if (rows[r].time_skipped || rows[r].time_steps)
+            fprintf(f, "warning: %s: %lld samples skipped for an out-of-sequence utime, %lld clock steps of its input\n",
+                    rows[r].name, (long long)rows[r].time_skipped, (long long)rows[r].time_steps);
+    }
+    const refcheck_counts_t *rc = n > 0 ? rows[0].refs : NULL;
+    int64_t gaps = n > 0 ? metrics_counts(rows[0].m).ref_gaps : 0, unverified = 0;
+    for (int r = 0; r < n; r++) unverified += metrics_counts(rows[r].m).unverified;
+    if (gaps)
+        fprintf(f, "note: the reference has %lld samples without a usable attitude (dropped out: NaN or non-unit q); "
+                   "estimates there are not scored\n", (long long)gaps);
+    if (rc && (rc->time_skipped || rc->time_steps))
+        fprintf(f, "warning: reference: %lld samples skipped for an out-of-sequence utime, %lld clock steps\n",
+                (long long)rc->time_skipped, (long long)rc->time_steps);
+    if (rc && rc->events) {
+        fprintf(f, "WARNING: reference integrity: %lld events (", (long long)rc->events);
+        for (int i = 0, k = 0; i < REFCHECK_EV_N; i++)
+            if (rc->by_cause[i]) fprintf(f, "%s%lld %s", k++ ? ", " : "", (long long)rc->by_cause[i], refcheck_event_names[i]);
+        fprintf(f, ") from utime %lld: %lld samples scored apart as unverified, not in the figures above\n",
+                (long long)rc->first_event_utime, (long long)unverified);
+    }
+}
+
+void metrics_print_malformed(FILE *f, const metrics_channel_count_t *malformed, int n)
+{
+    int64_t total = 0;
+    for (int i = 0; i < n; i++) total += malformed[i].n;
+    if (!total) return;
+    fprintf(f, "warning: %lld malformed messages were not used (", (long long)total);
+    for (int i = 0; i < n; i++) fprintf(f, "%s%s %lld", i ? ", " : "", malformed[i].channel, (long long)malformed[i].n);
+    fprintf(f, ")\n");
 }
 
 void metrics_print_table(FILE *f, const metrics_row_t *rows, int n)
@@ -461,6 +558,7 @@ void metrics_print_table(FILE *f, const metrics_row_t *rows, int n)
                         (long long)st[i].n, st[i].rmse / ROT_DEG, st[i].mean_abs / ROT_DEG, st[i].max_abs / ROT_DEG,
                         st[i].p95_abs / ROT_DEG);
     }
+    print_warnings(f, rows, n);
 }
 
 void metrics_print_axes(FILE *f, const metrics_row_t *rows, int n)
@@ -485,4 +583,5 @@ void metrics_print_axes(FILE *f, const metrics_row_t *rows, int n)
         }
         fprintf(f, "\n");
     }
+    print_warnings(f, rows, n);
 }

@@ -9,7 +9,10 @@
  * interpolated between the nearest references around the estimate that measure it.
  * An estimate is not paired when the references around it are further apart than max_gap_s, when it
  * is older than the references kept, or when no later reference ever comes; it is not scored when a
- * reference around it is outside the scored phase or has dropped out (NaN).
+ * reference around it is outside the scored phase or has dropped out (a q that is not finite or not
+ * unit: a reference gap). An estimate whose q is not finite or not unit is malformed: counted, never
+ * scored. An axis whose encoder reference is unverified (refcheck.h) is scored apart: its errors go
+ * to the unverified statistics, not into the figures of metrics_stats.
  *
  * Errors (docs/messages.md#error-definitions), all rad, absolute:
  *   roll, pitch, yaw   |wrap(est - ref)| of the ZYX Euler angles, in [0, pi]
@@ -29,6 +32,7 @@
 #include <stdint.h>
 #include <stdio.h>
 
+#include "refcheck.h"
 #include "rotations.h"
 
 enum { METRICS_ROLL, METRICS_PITCH, METRICS_YAW, METRICS_HEADING, METRICS_INCLINATION, METRICS_TOTAL, METRICS_N };
@@ -53,7 +57,11 @@ typedef struct {
     double angle[3];       /* roll, pitch, yaw, rad, where axis_valid */
     bool axis_valid[3];
     bool scored;           /* false: outside the scored phase (REFERENCE flag NOT_SCORED) */
+    bool unverified[3];    /* per-axis: the encoder's count is in doubt (refcheck.h) */
 } metrics_ref_t;
+
+/* | |q| - 1 | above this: not a rotation (an estimate is malformed, a reference a gap) */
+#define METRICS_UNIT_TOL 0.01
 
 typedef struct {
     int64_t utime;
@@ -61,6 +69,7 @@ typedef struct {
     bool valid[METRICS_N];
     double est_rpy[3];     /* the estimate's ZYX angles, rad */
     double ref_rpy[3];     /* the interpolated reference's, rad; NaN where !valid[axis] */
+    bool unverified;       /* an axis was scored against an unverified reference */
 } metrics_sample_t;
 
 typedef struct {
@@ -74,6 +83,9 @@ typedef struct {
     int64_t not_scored;    /* paired, but outside the scored phase or against a dropped-out reference */
     int64_t unpaired;      /* no reference close enough in time */
     int64_t late_refs;     /* references older than every kept one (dropped) */
+    int64_t malformed;     /* estimates whose q is not finite or not unit (not scored) */
+    int64_t ref_gaps;      /* references without a usable attitude (NaN or not unit q) */
+    int64_t unverified;    /* scored samples with an axis against an unverified reference */
 } metrics_counts_t;
 
 typedef struct metrics metrics_t;
@@ -88,13 +100,16 @@ void metrics_on_sample(metrics_t *m, metrics_sample_fn fn, void *user);
 
 /* 0, or -ERANGE when the reference is older than every kept one (dropped, counted in late_refs). */
 int metrics_add_reference(metrics_t *m, const metrics_ref_t *ref);
-/* An estimate q (body -> NED) at utime; paired now or queued. 0, or -ENOMEM (estimated-offset store). */
+/* An estimate q (body -> NED) at utime; paired now or queued. 0, or -EINVAL (a malformed q: counted,
+ * not scored). */
 int metrics_add_estimate(metrics_t *m, int64_t utime, quat_t q);
 /* No more references will come: pairs what can be paired, counts the rest as unpaired. */
 void metrics_flush(metrics_t *m);
 
 /* Running statistics; out[i].n == 0 for an error without any scored sample (absent from summaries). */
 void metrics_stats(const metrics_t *m, metrics_stat_t out[METRICS_N]);
+/* The same for the roll, pitch and yaw errors scored against an unverified reference (no offset). */
+void metrics_unverified_stats(const metrics_t *m, metrics_stat_t out[3]);
 metrics_counts_t metrics_counts(const metrics_t *m);
 /* The heading offset removed (fixed or estimated so far), rad; 0 in mode none. */
 double metrics_heading_offset(const metrics_t *m);
@@ -106,19 +121,35 @@ typedef struct {
     int64_t samples;              /* estimates produced */
     int64_t skipped;              /* input samples the estimator skipped */
     double compute_ns_per_sample; /* NaN = not measured */
+    int64_t time_skipped;         /* of the skipped, those with an out-of-sequence utime */
+    int64_t time_steps;           /* clock steps of its input stream */
+    const refcheck_counts_t *refs;/* the reference streams' checks; NULL = none */
 } metrics_row_t;
 
+/* Undecodable input messages of one channel. */
+typedef struct {
+    const char *channel;
+    int64_t n;
+} metrics_channel_count_t;
+
 /* Writes the summary JSON (docs/messages.md#summary-json) atomically (atomic_file):
- * {"source", "reference", "algorithms": {name: {samples, skipped, scored, unpaired, <error>: {rmse_deg,
- * mean_abs_deg, max_abs_deg, p95_abs_deg}..., heading_offset_deg, compute_ns_per_sample}}}.
+ * {"source", "reference", "malformed_messages": {channel: n}, "reference_time": {skipped, steps},
+ *  "reference_integrity": {events, unverified_samples, first_event_utime, <cause>: n...},
+ *  "algorithms": {name: {samples, skipped, scored, unpaired, malformed, time_skipped, time_steps,
+ *  reference_gaps, reference_integrity, <error>: {rmse_deg, mean_abs_deg, max_abs_deg, p95_abs_deg}...,
+ *  unverified (when there are such samples), heading_offset_deg, compute_ns_per_sample}}}.
  * 0, or -errno (with a message logged naming the file). */
 int metrics_write_summary(const char *path, const char *source, const char *reference, const metrics_row_t *rows,
-                          int n);
+                          int n, const metrics_channel_count_t *malformed, int nmalformed);
 
-/* Prints a table of the rows (deg) to f. */
+/* Prints a table of the rows (deg) to f, then a line for each doubt behind it: malformed estimates,
+ * skipped times, reference gaps, reference integrity events (and malformed input messages, when given
+ * to metrics_print_malformed). */
 void metrics_print_table(FILE *f, const metrics_row_t *rows, int n);
 /* Prints one line per row: scored samples, then RMSE and max (deg) of roll, pitch, yaw and total as
  * columns ("-" where an error has no reference). */
 void metrics_print_axes(FILE *f, const metrics_row_t *rows, int n);
+/* One warning line naming the channels with undecodable messages (nothing when there are none). */
+void metrics_print_malformed(FILE *f, const metrics_channel_count_t *malformed, int n);
 
 #endif

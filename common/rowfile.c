@@ -12,7 +12,8 @@ struct rowfile {
     int fd;
     char *buf;
     size_t len, cap, max;
-    int64_t rows, dropped;
+    off_t file_len;       /* bytes in the file, always a whole number of rows */
+    int64_t rows, dropped, written;
 };
 
 static int fail(char *err, size_t n, const char *path, const char *what, int e)
@@ -21,7 +22,8 @@ static int fail(char *err, size_t n, const char *path, const char *what, int e)
     return -e;
 }
 
-/* writes buf[0..len) or fails; a partial write keeps what is left pending */
+/* writes buf[0..len) or fails; after a partial write (a full disk) the file is cut back to its last
+ * whole row, and the rest stays pending */
 static int write_out(rowfile_t *f, char *err, size_t errlen)
 {
     size_t done = 0;
@@ -35,8 +37,19 @@ static int write_out(rowfile_t *f, char *err, size_t errlen)
         }
         done += (size_t)w;
     }
-    memmove(f->buf, f->buf + done, f->len - done);
-    f->len -= done;
+    size_t whole = done;
+    if (ret < 0) {
+        while (whole > 0 && f->buf[whole - 1] != '\n') whole--;
+        if (whole < done && ftruncate(f->fd, f->file_len + (off_t)whole) < 0) {
+            fail(err, errlen, f->path, "cannot cut back a half-written row", errno);
+            whole = done; /* what is on disk stays counted as on disk */
+        }
+        lseek(f->fd, f->file_len + (off_t)whole, SEEK_SET);
+    }
+    for (size_t i = 0; i < whole; i++) f->written += f->buf[i] == '\n';
+    f->file_len += (off_t)whole;
+    memmove(f->buf, f->buf + whole, f->len - whole);
+    f->len -= whole;
     return ret;
 }
 
@@ -65,7 +78,7 @@ rowfile_t *rowfile_create(const char *path, const char *header, size_t max_pendi
         free(f);
         return NULL;
     }
-    f->rows = 0; /* the header is not a row */
+    f->rows = f->written = 0; /* the header is not a row */
     return f;
 }
 
@@ -96,6 +109,7 @@ int rowfile_flush(rowfile_t *f, char *err, size_t errlen) { return f->len ? writ
 
 int64_t rowfile_rows(const rowfile_t *f) { return f->rows; }
 int64_t rowfile_dropped(const rowfile_t *f) { return f->dropped; }
+int64_t rowfile_written(const rowfile_t *f) { return f->written; }
 
 int rowfile_close(rowfile_t *f, char *err, size_t errlen)
 {

@@ -1,5 +1,6 @@
 /* rowfile: a text file of rows (a CSV) appended in memory and written out whole on rowfile_flush, so
- * that a crash loses at most the rows since the last flush and never leaves half a row in the file.
+ * that a crash loses at most the rows since the last flush and never leaves half a row in the file
+ * (a write cut short by a full disk is cut back to the last whole row).
  * The caller decides when to flush (e.g. twice a second). Memory is bounded: once max_pending bytes
  * wait unflushed (the disk stalls or fails), further rows are refused and counted.
  * Errors: NULL / negative errno with "<path>: what failed: <reason>" in err. */
@@ -21,6 +22,7 @@ int rowfile_append(rowfile_t *f, const char *row, size_t len);
 int rowfile_flush(rowfile_t *f, char *err, size_t errlen);
 int64_t rowfile_rows(const rowfile_t *f);      /* rows appended (flushed or pending) */
 int64_t rowfile_dropped(const rowfile_t *f);   /* rows refused */
+int64_t rowfile_written(const rowfile_t *f);   /* rows in the file (the header not counted) */
 /* Flushes, fsyncs and closes; frees f (NULL is fine). 0 or -errno (err filled). */
 int rowfile_close(rowfile_t *f, char *err, size_t errlen);
 

@@ -30,6 +30,8 @@ struct alg {
     metrics_t *m[2][2];  /* [KIND_*][OFF_*]; NULL where not scored (any more) */
     slot_t slot[2][2];   /* callback contexts */
     int64_t samples, no_mag, skipped, rows;
+    tguard_t time;       /* the estimates' own times: a forged or glitched utime is not scored */
+    int64_t time_skipped, time_steps;
     int decided_off;     /* -1 while the auto offset is open */
     bool have_last;
     metrics_sample_t last;
@@ -43,6 +45,7 @@ struct scoreboard {
     metrics_ref_t *hist[2];
     int hhead[2], hn[2], hcap;
     bool seen_full, seen_encoder;
+    refcheck_t rc;
     scoreboard_row_fn fn;
     void *user;
 };
@@ -82,6 +85,7 @@ scoreboard_t *scoreboard_new(const scoreboard_settings_t *s)
     scoreboard_t *sb = calloc(1, sizeof *sb);
     if (!sb) return NULL;
     sb->s = *s;
+    refcheck_init(&sb->rc);
     sb->hcap = metrics_default_settings.ref_capacity;
     sb->algs = calloc((size_t)s->max_algorithms, sizeof *sb->algs);
     for (int k = 0; k < 2; k++) sb->hist[k] = calloc((size_t)sb->hcap, sizeof *sb->hist[k]);
@@ -127,9 +131,12 @@ static alg_t *alg_new(scoreboard_t *sb, const char *channel, const char *algorit
     alg_t *a = calloc(1, sizeof *a);
     if (!a) return NULL;
     a->sb = sb;
+    tguard_init(&a->time, &tguard_default_settings);
     a->decided_off = sb->s.heading_offset == SCOREBOARD_OFFSET_AUTO ? -1 : OFF_SET;
     snprintf(a->channel, sizeof a->channel, "%s", channel);
     snprintf(a->name, sizeof a->name, "%s", algorithm && algorithm[0] ? algorithm : channel);
+    for (char *c = a->name; *c; c++) /* a name from the bus goes into tables and logs: no control characters */
+        if ((unsigned char)*c < 0x20 || *c == 0x7f) *c = '_';
     metrics_settings_t ms = metrics_default_settings;
     ms.max_gap_s = sb->s.max_gap_s;
     ms.heading_offset_rad = sb->s.heading_offset_rad;
@@ -177,6 +184,13 @@ int scoreboard_add_estimate(scoreboard_t *sb, const char *channel, const ahrslab
     a->samples++;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_NO_MAG) a->no_mag++;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_INPUT_SKIPPED) a->skipped++;
+    if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_TIME_STEP) a->time_steps++;
+    int tg = tguard_check(&a->time, msg->utime, msg->seq);
+    if (tg == TGUARD_STEP) a->time_steps++;
+    if (tg == TGUARD_SKIP || (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_TIME_SKIPPED)) { /* its utime is not its time */
+        a->time_skipped++;
+        return 0;
+    }
     if (a->decided_off < 0 && a->samples >= SCOREBOARD_DECIDE_SAMPLES) {
         a->decided_off = active_off(a);
         for (int k = 0; k < 2; k++) drop_metrics(a, k, 1 - a->decided_off);
@@ -202,6 +216,7 @@ static void add_ref(scoreboard_t *sb, int kind, const metrics_ref_t *r)
 int scoreboard_add_reference(scoreboard_t *sb, const ahrslab_attitude_t *msg)
 {
     if (sb->s.reference == SCOREBOARD_REF_ENCODER) return 0;
+    if (!refcheck_full(&sb->rc, msg->utime, msg->seq)) return 0;
     if (!sb->seen_full && sb->s.reference == SCOREBOARD_REF_AUTO) /* the full reference wins from now on */
         for (int i = 0; i < sb->n; i++)
             for (int o = 0; o < 2; o++) drop_metrics(sb->algs[i], KIND_ENCODER, o);
@@ -218,8 +233,13 @@ int scoreboard_add_encoder(scoreboard_t *sb, const ahrslab_encoder_t *msg)
 {
     if (msg->axis < 0 || msg->axis > 2) return -EINVAL;
     if (active_kind(sb) != KIND_ENCODER) return 0;
+    bool unverified;
+    if (!refcheck_encoder(&sb->rc, msg->axis, msg->utime, msg->seq, msg->lost_edges, scoreboard_encoder_flags(msg->flags),
+                          &unverified))
+        return 0;
     sb->seen_encoder = true;
     metrics_ref_t r = {.utime = msg->utime, .scored = true};
+    r.unverified[msg->axis] = unverified;
     r.angle[msg->axis] = msg->angle_rad;
     r.axis_valid[msg->axis] = true;
     add_ref(sb, KIND_ENCODER, &r);
@@ -235,6 +255,7 @@ void scoreboard_flush(scoreboard_t *sb)
 }
 
 int scoreboard_count(const scoreboard_t *sb) { return sb->n; }
+const refcheck_counts_t *scoreboard_refcheck(const scoreboard_t *sb) { return &sb->rc.c; }
 
 const char *scoreboard_reference_name(const scoreboard_t *sb)
 {
@@ -249,7 +270,10 @@ metrics_row_t scoreboard_row(const scoreboard_t *sb, int i)
                            .m = a->m[active_kind(sb)][active_off(a)],
                            .samples = a->samples,
                            .skipped = a->skipped,
-                           .compute_ns_per_sample = NAN};
+                           .compute_ns_per_sample = NAN,
+                           .time_skipped = a->time_skipped,
+                           .time_steps = a->time_steps,
+                           .refs = &sb->rc.c};
 }
 
 bool scoreboard_error_msg(const scoreboard_t *sb, int i, ahrslab_attitude_error_t *out)

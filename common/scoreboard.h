@@ -11,6 +11,9 @@
  * with the heading offset removed as metrics does (none, fixed, estimated) or, in SCOREBOARD_OFFSET_AUTO,
  * estimated for an algorithm whose messages mostly carry NO_MAG (6D) and none otherwise. An algorithm that appears gets the latest references too (as many as a metrics keeps), so
  * its first estimates pair with references that came before them.
+ * Estimates and references pass the time checks first: an estimate whose utime is out of sequence
+ * (or flagged TIME_SKIPPED) is not scored, and the reference streams go through refcheck (time,
+ * and the encoders' integrity: unverified samples are scored apart).
  * Every scored sample goes to a row callback (the per-sample CSV); the running figures fill
  * attitude_error_t messages and the summary rows.
  * Memory: constant per algorithm (metrics), except that an estimated offset keeps 12 bytes per scored
@@ -63,6 +66,15 @@ int scoreboard_add_encoder(scoreboard_t *sb, const ahrslab_encoder_t *msg);
 void scoreboard_flush(scoreboard_t *sb);
 
 int scoreboard_count(const scoreboard_t *sb);                /* algorithms so far */
+const refcheck_counts_t *scoreboard_refcheck(const scoreboard_t *sb); /* the reference streams' checks */
+
+/* encoder_t flags as refcheck_encoder takes them */
+static inline int scoreboard_encoder_flags(int32_t f)
+{
+    return (f & AHRSLAB_ENCODER_T_FLAG_OVERFLOW ? REFCHECK_OVERFLOW : 0) |
+           (f & AHRSLAB_ENCODER_T_FLAG_EDGES_LOST ? REFCHECK_EDGES_LOST : 0) |
+           (f & AHRSLAB_ENCODER_T_FLAG_INDEX_ZEROED ? REFCHECK_INDEX_ZEROED : 0);
+}
 const char *scoreboard_reference_name(const scoreboard_t *sb); /* "reference" or "encoder" (summary JSON) */
 /* Algorithm i (0 <= i < count) as a summary row (metrics_write_summary, metrics_print_*); its
  * pointers stay valid until scoreboard_free. compute_ns_per_sample is NaN, as in evaluate --score. */

@@ -124,16 +124,22 @@ static chan_t *channel(const char *name)
 }
 
 /* returns true if the message is a STATUS published by this very process */
-static bool handle_status(const lcm_recv_buf_t *rb, bus_t *bus)
+static bool handle_status(const lcm_recv_buf_t *rb, const char *chan, bus_t *bus)
 {
-    ahrslab_status_t st;
-    if (ahrslab_status_t_decode(rb->data, 0, rb->data_size, &st) < 0) return false;
+    msgtype_any_t any;
+    if (msgtype_decode(MSGTYPE_STATUS, rb->data, rb->data_size, &any) < 0) {
+        bus_count_malformed(bus, chan, rb->data_size, "status_t");
+        return false;
+    }
+    const ahrslab_status_t st = any.status;
     bool self = st.pid == M.self_pid;
     if (!self) {
+        char sv[128], in[128], de[1024]; /* forged names and details print as text, never as lines */
         if (M.print_status)
-            printf("STATUS %s/%s pid %d %s rate %.1f Hz in %lld out %lld dropped %lld %s\n", st.service,
-                   st.instance, st.pid, bus_state_name(st.state), st.rate_hz, (long long)st.msgs_in,
-                   (long long)st.msgs_out, (long long)st.dropped, st.detail);
+            printf("STATUS %s/%s pid %d %s rate %.1f Hz in %lld out %lld dropped %lld %s\n",
+                   log_escape(st.service, sv, sizeof sv), log_escape(st.instance, in, sizeof in), st.pid,
+                   bus_state_name(st.state), st.rate_hz, (long long)st.msgs_in, (long long)st.msgs_out,
+                   (long long)st.dropped, log_escape(st.detail, de, sizeof de));
         if (M.wait_instance && !strcmp(st.instance, M.wait_instance)) {
             snprintf(M.last_state, sizeof M.last_state, "%s%s%s", bus_state_name(st.state),
                      st.detail[0] ? ": " : "", st.detail);
@@ -143,7 +149,7 @@ static bool handle_status(const lcm_recv_buf_t *rb, bus_t *bus)
             }
         }
     }
-    ahrslab_status_t_decode_cleanup(&st);
+    msgtype_free(MSGTYPE_STATUS, &any);
     return self;
 }
 
@@ -153,7 +159,7 @@ static void on_message(const lcm_recv_buf_t *rb, const char *chan, void *user)
     /* every new udpm subscriber sends one (docs/developing.md#lcm-131-pitfalls, 8) */
     if (!strcmp(chan, "LCM_SELF_TEST")) return;
     const msgtype_info_t *t = msgtype_identify(rb->data, rb->data_size);
-    if (t->id == MSGTYPE_STATUS && handle_status(rb, bus)) return;
+    if (t->id == MSGTYPE_STATUS && handle_status(rb, chan, bus)) return;
     bus_count_in(bus, 1);
     chan_t *c = channel(chan);
     if (!c) return;
@@ -208,8 +214,9 @@ static void print_table(void)
         const chan_t *c = &M.ch[i];
         char lost[32] = "-";
         if (c->have_seq) snprintf(lost, sizeof lost, "%lld", (long long)c->gaps);
-        printf("%-24s %-18s %10lld %10.1f %10s", c->name, c->type ? c->type->name : "?", (long long)c->count,
-               rate(c), lost);
+        char name[256];
+        printf("%-24s %-18s %10lld %10.1f %10s", log_escape(c->name, name, sizeof name), c->type ? c->type->name : "?",
+               (long long)c->count, rate(c), lost);
         if (M.latency) {
             char a[32], b[32], m[32];
             printf(" %9s %9s %9s", lat_text(c->latency, 0.5, a, sizeof a), lat_text(c->latency, 0.99, b, sizeof b),
@@ -230,8 +237,10 @@ static int write_json(const char *path)
     fprintf(f, "{\"channels\": {");
     for (int i = 0; i < M.nch; i++) {
         const chan_t *c = &M.ch[i];
-        fprintf(f, "%s\n  \"%s\": {\"type\": \"%s\", \"messages\": %lld, \"bytes\": %lld, \"rate_hz\": %.3f", i ? "," : "",
-                c->name, c->type ? c->type->name : "unknown", (long long)c->count, (long long)c->bytes, rate(c));
+        fprintf(f, "%s\n  ", i ? "," : "");
+        cfg_json_string(f, c->name);
+        fprintf(f, ": {\"type\": \"%s\", \"messages\": %lld, \"bytes\": %lld, \"rate_hz\": %.3f",
+                c->type ? c->type->name : "unknown", (long long)c->count, (long long)c->bytes, rate(c));
         if (c->have_seq) fprintf(f, ", \"lost\": %lld, \"reordered\": %lld", (long long)c->gaps, (long long)c->reorders);
         if (c->latency && histogram_count(c->latency)) {
             /* ms; a quantile beyond the histogram is null, with the count above it */

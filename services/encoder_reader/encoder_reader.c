@@ -110,7 +110,7 @@ typedef struct {
     /* bus thread */
     bus_t *bus;
     bool rt_ok;                 /* the edge thread got SCHED_FIFO */
-    int64_t seq, pub_lost, pub_overflows, pub_utime;
+    int64_t seq, pub_lost, pub_overflows, pub_utime, pub_index_zeros;
     int64_t log_lost, log_lost_ns;      /* rate limit of the lost-edge warning */
     int64_t st_events, st_ns;
     char detail[256];
@@ -415,7 +415,8 @@ static void publish(bus_t *bus, void *user)
         .lost_edges = q.lost,
         .flags = (q.index_seen ? AHRSLAB_ENCODER_T_FLAG_INDEX_SEEN : 0) |
                  (q.lost > e->pub_lost ? AHRSLAB_ENCODER_T_FLAG_EDGES_LOST : 0) |
-                 (overflows > e->pub_overflows ? AHRSLAB_ENCODER_T_FLAG_OVERFLOW : 0),
+                 (overflows > e->pub_overflows ? AHRSLAB_ENCODER_T_FLAG_OVERFLOW : 0) |
+                 (q.index_zeros > e->pub_index_zeros ? AHRSLAB_ENCODER_T_FLAG_INDEX_ZEROED : 0),
     };
     int64_t now = timebase_mono_ns();
     if (q.lost > e->log_lost && (e->log_lost == 0 || now - e->log_lost_ns > 10000000000LL)) {
@@ -427,6 +428,7 @@ static void publish(bus_t *bus, void *user)
     }
     e->pub_lost = q.lost;
     e->pub_overflows = overflows;
+    e->pub_index_zeros = q.index_zeros;
     if (ahrslab_encoder_t_publish(bus_lcm(bus), e->cfg.channel, &msg) == 0) bus_count_out(bus, 1);
 }
 

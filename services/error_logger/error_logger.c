@@ -87,19 +87,19 @@ enum { ROLE_IGNORE, ROLE_REFERENCE, ROLE_ENCODER, ROLE_ESTIMATE };
 static struct {
     logger_config_t cfg;
     const char *run_dir_opt;
+    bool strict;
     char run_dir[512], csv_path[600], summary_path[600], table_path[600];
     GRegex *enc_re, *est_re;
     struct {
         char name[64];
         int role;
-        bool warned;
     } ch[MAX_CHANNELS];
     int nch;
     scoreboard_t *sb;
     rowfile_t *csv;
     bool csv_failed;
     int64_t t0_us;               /* utime of the first row: t_s = 0 */
-    int64_t malformed, refused, last_ref_ns, last_est_ns;
+    int64_t refused, last_ref_ns, last_est_ns;
     bus_t *bus;
     char source[600];
 } L;
@@ -108,6 +108,7 @@ static int on_option(const char *name, const char *arg, void *user)
 {
     (void)user;
     if (!strcmp(name, "run-dir")) L.run_dir_opt = arg;
+    if (!strcmp(name, "strict")) L.strict = true;
     return 0;
 }
 
@@ -203,18 +204,6 @@ static int channel_role(const char *name)
     return role;
 }
 
-static void count_malformed(const char *chan, const char *what, size_t len)
-{
-    L.malformed++;
-    bus_count_dropped(L.bus, 1);
-    for (int i = 0; i < L.nch; i++)
-        if (!strcmp(L.ch[i].name, chan) && !L.ch[i].warned) {
-            L.ch[i].warned = true;
-            log_warn("%s: a message of %zu bytes is not a valid %s; malformed messages are counted and skipped", chan, len,
-                     what);
-        }
-}
-
 static void on_row(const char *algorithm, int64_t index, const metrics_sample_t *s, void *user)
 {
     (void)user;
@@ -232,33 +221,27 @@ static void on_message(const lcm_recv_buf_t *rb, const char *chan, void *user)
     int role = channel_role(chan);
     if (role == ROLE_IGNORE) return;
     bus_count_in(L.bus, 1);
-    const msgtype_info_t *t = msgtype_identify(rb->data, rb->data_size);
+    msgtype_id_t want = role == ROLE_ENCODER ? MSGTYPE_ENCODER : MSGTYPE_ATTITUDE;
+    if (role == ROLE_ESTIMATE && msgtype_identify(rb->data, rb->data_size)->id == MSGTYPE_ATTITUDE_ERROR)
+        return; /* an error_logger's output */
+    msgtype_any_t m;
+    if (msgtype_decode(want, rb->data, rb->data_size, &m) < 0) {
+        bus_count_malformed(L.bus, chan, rb->data_size, msgtype_info(want)->name);
+        return;
+    }
     if (role == ROLE_ENCODER) {
-        ahrslab_encoder_t m;
-        if (t->id != MSGTYPE_ENCODER || ahrslab_encoder_t_decode(rb->data, 0, rb->data_size, &m) < 0 ||
-            scoreboard_add_encoder(L.sb, &m) < 0) {
-            count_malformed(chan, "encoder_t (with axis 0..2)", rb->data_size);
-            return;
-        }
-        L.last_ref_ns = timebase_mono_ns();
-        return;
-    }
-    if (role == ROLE_ESTIMATE && t->id == MSGTYPE_ATTITUDE_ERROR) return; /* an error_logger's output */
-    ahrslab_attitude_t m;
-    if (t->id != MSGTYPE_ATTITUDE || ahrslab_attitude_t_decode(rb->data, 0, rb->data_size, &m) < 0) {
-        count_malformed(chan, "attitude_t", rb->data_size);
-        return;
-    }
-    if (role == ROLE_REFERENCE) {
-        scoreboard_add_reference(L.sb, &m);
+        if (scoreboard_add_encoder(L.sb, &m.encoder) < 0) bus_count_malformed(L.bus, chan, rb->data_size, "encoder_t with axis 0..2");
+        else L.last_ref_ns = timebase_mono_ns();
+    } else if (role == ROLE_REFERENCE) {
+        scoreboard_add_reference(L.sb, &m.attitude);
         L.last_ref_ns = timebase_mono_ns();
     } else {
-        int ret = scoreboard_add_estimate(L.sb, chan, &m);
+        int ret = scoreboard_add_estimate(L.sb, chan, &m.attitude);
         if (ret == -ENOSPC && !L.refused++)
             log_warn("%s: more estimate channels than the %d scored; ignored", chan, MAX_ALGORITHMS);
         L.last_est_ns = timebase_mono_ns();
     }
-    ahrslab_attitude_t_decode_cleanup(&m);
+    msgtype_free(want, &m);
 }
 
 static void flush_csv(bus_t *bus, void *user)
@@ -281,11 +264,23 @@ static void rows(metrics_row_t *r)
     for (int i = 0; i < scoreboard_count(L.sb); i++) r[i] = scoreboard_row(L.sb, i);
 }
 
+/* the bus's malformed messages per channel, for the summary and the table */
+static int malformed(metrics_channel_count_t *out, int max)
+{
+    int n;
+    for (n = 0; n < max && bus_malformed_channel(L.bus, n, &out[n].channel, &out[n].n); n++)
+        if (!out[n].channel[0]) out[n].channel = "(other channels)";
+    return n;
+}
+
 static int write_summary(void)
 {
     metrics_row_t r[MAX_ALGORITHMS];
     rows(r);
-    return metrics_write_summary(L.summary_path, L.source, scoreboard_reference_name(L.sb), r, scoreboard_count(L.sb));
+    metrics_channel_count_t bad[16];
+    int nbad = malformed(bad, 16);
+    return metrics_write_summary(L.summary_path, L.source, scoreboard_reference_name(L.sb), r, scoreboard_count(L.sb),
+                                 bad, nbad);
 }
 
 static void summary_timer(bus_t *bus, void *user)
@@ -326,9 +321,8 @@ static void on_status(bus_t *bus, ahrslab_status_t *st, void *user)
         scored += c.scored;
         unpaired += c.unpaired;
     }
-    snprintf(detail, sizeof detail, "%d algorithms against %s: %lld scored, %lld unpaired, %lld malformed; %s",
-             scoreboard_count(L.sb), scoreboard_reference_name(L.sb), (long long)scored, (long long)unpaired,
-             (long long)L.malformed, L.run_dir);
+    snprintf(detail, sizeof detail, "%d algorithms against %s: %lld scored, %lld unpaired; %s", scoreboard_count(L.sb),
+             scoreboard_reference_name(L.sb), (long long)scored, (long long)unpaired, L.run_dir);
     st->detail = detail;
 }
 
@@ -339,40 +333,58 @@ static void drain(lcm_t *lcm)
     while (timebase_mono_ns() < deadline && lcm_handle_timeout(lcm, 0) > 0) {}
 }
 
+/* Writes what there is and says exactly what was written; 1 when anything could not be. */
 static int finish(void)
 {
-    char err[700];
+    char err[700], csv[800] = "no samples.csv", sum[800] = "summary.json", tab[800] = "table.txt";
     int rc = 0;
     scoreboard_flush(L.sb);
-    int64_t nrows = L.csv ? rowfile_rows(L.csv) : 0, dropped = L.csv ? rowfile_dropped(L.csv) : 0;
-    if (rowfile_close(L.csv, err, sizeof err) < 0) {
-        log_error("%s", err);
-        rc = 1;
+    if (L.csv) {
+        int ret = rowfile_flush(L.csv, err, sizeof err);
+        int64_t on_disk = rowfile_written(L.csv), rows = rowfile_rows(L.csv), dropped = rowfile_dropped(L.csv);
+        if (ret == 0) ret = rowfile_close(L.csv, err, sizeof err);
+        else rowfile_close(L.csv, NULL, 0);
+        L.csv = NULL;
+        if (ret < 0 || dropped) {
+            snprintf(csv, sizeof csv, "samples.csv INCOMPLETE: %lld of %lld rows written (%s)", (long long)on_disk,
+                     (long long)(rows + dropped), ret < 0 ? err : "the disk did not keep up");
+            rc = 1;
+        } else {
+            snprintf(csv, sizeof csv, "%lld rows in samples.csv", (long long)on_disk);
+        }
     }
-    L.csv = NULL;
     metrics_row_t r[MAX_ALGORITHMS];
     rows(r);
     int n = scoreboard_count(L.sb);
-    if (write_summary() < 0) rc = 1;
+    if (write_summary() < 0) { /* metrics logged why */
+        snprintf(sum, sizeof sum, "summary.json NOT written");
+        rc = 1;
+    }
     char *text = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&text, &len);
     if (f) {
         metrics_print_axes(f, r, n);
+        metrics_channel_count_t bad[16];
+        metrics_print_malformed(f, bad, malformed(bad, 16));
         fclose(f);
         fputs(text, stdout);
         if (atomic_write_file(L.table_path, text, len, false, err, sizeof err) < 0) {
             log_error("%s", err);
+            snprintf(tab, sizeof tab, "table.txt NOT written");
             rc = 1;
         }
         free(text);
     }
     if (!n) log_warn("no estimates arrived on %s", L.cfg.estimate_channels);
-    char csv[96] = "no samples.csv";
-    if (L.cfg.csv)
-        snprintf(csv, sizeof csv, "%lld rows in samples.csv%s", (long long)nrows,
-                 dropped ? " (and some dropped: the disk did not keep up)" : "");
-    log_info("%s: %s, summary.json, table.txt; %lld malformed messages", L.run_dir, csv, (long long)L.malformed);
+    const refcheck_counts_t *ri = scoreboard_refcheck(L.sb);
+    if (L.strict && ri->events) {
+        log_error("--strict: %lld reference integrity events (the first at utime %lld)", (long long)ri->events,
+                  (long long)ri->first_event_utime);
+        rc = 1;
+    }
+    log_msg(rc ? LOG_LEVEL_ERROR : LOG_LEVEL_INFO, "%s: %s; %s; %s; %lld malformed messages", L.run_dir, csv, sum, tab,
+            (long long)bus_malformed(L.bus));
     return rc;
 }
 
@@ -380,6 +392,7 @@ int main(int argc, char **argv)
 {
     static const service_option_t OPTIONS[] = {
         {"run-dir", true, "DIR", "run directory for samples.csv, summary.json and table.txt (overrides run_dir)"},
+        {"strict", false, NULL, "exit 1 when the reference had an integrity event (samples after it are scored apart)"},
         {NULL, false, NULL, NULL},
     };
     service_desc_t desc = {

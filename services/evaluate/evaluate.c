@@ -23,6 +23,7 @@
 #include "log.h"
 #include "logreader.h"
 #include "metrics.h"
+#include "msgtype.h"
 #include "scoreboard.h"
 #include "service.h"
 #include "timebase.h"
@@ -61,7 +62,8 @@ static struct {
     const char *log_path, *summary, *output, *input_override, *ref_channel;
     int heading_offset;          /* -1 auto */
     double offset_deg, max_gap_s;
-    bool score, encoder, quiet, no_site;
+    bool score, encoder, quiet, no_site, strict;
+    refcheck_t rc;               /* the reference stream's checks (without --score; scoreboard has its own) */
     inst_t inst[MAX_EST];
     int ninst;
     chan_t chans[MAX_EST];
@@ -72,6 +74,9 @@ static struct {
     int64_t n_ref_msgs, n_events, refused;
     lcmlog_t *out_log;
     scoreboard_t *sb;            /* --score */
+    metrics_channel_count_t bad[MAX_EST];  /* undecodable messages per channel used */
+    char bad_names[MAX_EST][64];
+    int nbad;
 } E = {.heading_offset = -1, .max_gap_s = 0.1, .ref_channel = NULL};
 
 static void usage(FILE *f)
@@ -96,8 +101,11 @@ static void usage(FILE *f)
             "  --no-site               ignore the configs' site: declination_deg and expected_field_ut apply\n"
             "                          (for recordings aligned to magnetic north elsewhere, e.g. BROAD)\n"
             "  --quiet                 no table on stdout\n"
+            "  --strict                exit 1 when the reference had an integrity event (an encoder's lost edges,\n"
+            "                          overflow, gap or restart: samples after it are scored apart as unverified)\n"
             "  --help, --version, --help-config (the estimator config keys)\n\n"
-            "exit status: 0 done, 1 runtime failure (unreadable log, nothing to score), 2 bad usage or config\n");
+            "exit status: 0 done, 1 runtime failure (unreadable log, nothing to score, --strict and an integrity\n"
+            "event), 2 bad usage or config\n");
 }
 
 static void die_usage(const char *fmt, const char *arg) __attribute__((noreturn));
@@ -121,6 +129,21 @@ static int channel_index(const char *name)
         exit(1);
     }
     return E.nchan++;
+}
+
+/* a message of a channel evaluate uses that is not a whole, valid message of its type: counted */
+static void count_malformed(const char *channel)
+{
+    int i = 0;
+    while (i < E.nbad && strcmp(E.bad[i].channel, channel)) i++;
+    if (i == E.nbad) {
+        if (E.nbad == MAX_EST) i = MAX_EST - 1; /* more channels than used: counted with the last */
+        else {
+            snprintf(E.bad_names[i], sizeof E.bad_names[i], "%s", channel);
+            E.bad[E.nbad++] = (metrics_channel_count_t){E.bad_names[i], 0};
+        }
+    }
+    if (!E.bad[i].n++) log_warn("%s: %s: a malformed message (undecodable); such messages are counted and skipped", E.log_path, channel);
 }
 
 static metrics_t *new_metrics(int mode)
@@ -208,7 +231,7 @@ static void process_chunk(void)
                 inst_t *it = &E.inst[i];
                 if (it->chan != ev->chan) continue;
                 const est_output_t *o = &it->out[ev->sample];
-                metrics_add_estimate(it->m, ev->utime, o->q);
+                if (!(o->flags & EST_FLAG_TIME_SKIPPED)) metrics_add_estimate(it->m, ev->utime, o->q);
                 if (E.out_log)
                     write_estimate(it, ev->utime, E.chans[it->chan].seq[ev->sample], o,
                                    it->samples ? it->cpu_ns / it->samples : 0);
@@ -222,21 +245,34 @@ static void process_chunk(void)
 static void on_reference(const logreader_event_t *le)
 {
     metrics_ref_t r = {.scored = true};
+    msgtype_any_t m;
+    msgtype_id_t id = E.encoder ? MSGTYPE_ENCODER : MSGTYPE_ATTITUDE;
+    if (msgtype_decode(id, le->data, le->datalen, &m) < 0) {
+        count_malformed(le->channel);
+        return;
+    }
     if (E.encoder) {
-        ahrslab_encoder_t m;
-        if (ahrslab_encoder_t_decode(le->data, 0, (int)le->datalen, &m) < 0) return;
-        if (m.axis < 0 || m.axis > 2) return;
-        r.utime = m.utime;
-        r.angle[m.axis] = m.angle_rad;
-        r.axis_valid[m.axis] = true;
+        const ahrslab_encoder_t *e = &m.encoder;
+        bool unverified;
+        if (e->axis < 0 || e->axis > 2) {
+            count_malformed(le->channel);
+            return;
+        }
+        if (!refcheck_encoder(&E.rc, e->axis, e->utime, e->seq, e->lost_edges, scoreboard_encoder_flags(e->flags), &unverified))
+            return;
+        r.utime = e->utime;
+        r.angle[e->axis] = e->angle_rad;
+        r.axis_valid[e->axis] = true;
+        r.unverified[e->axis] = unverified;
     } else {
-        ahrslab_attitude_t m;
-        if (ahrslab_attitude_t_decode(le->data, 0, (int)le->datalen, &m) < 0) return;
-        r.utime = m.utime;
+        const ahrslab_attitude_t *a = &m.attitude;
+        bool ok = refcheck_full(&E.rc, a->utime, a->seq);
+        r.utime = a->utime;
         r.full = true;
-        r.q = quat_from_array(m.q);
-        r.scored = !(m.flags & AHRSLAB_ATTITUDE_T_FLAG_NOT_SCORED);
-        ahrslab_attitude_t_decode_cleanup(&m);
+        r.q = quat_from_array(a->q);
+        r.scored = !(a->flags & AHRSLAB_ATTITUDE_T_FLAG_NOT_SCORED);
+        msgtype_free(id, &m);
+        if (!ok) return;
     }
     E.n_ref_msgs++;
     E.refs[E.nrefs++] = r;
@@ -245,12 +281,15 @@ static void on_reference(const logreader_event_t *le)
 
 static void on_imu(const logreader_event_t *le, int ci)
 {
-    ahrslab_imu_t m;
-    if (ahrslab_imu_t_decode(le->data, 0, (int)le->datalen, &m) < 0) return;
+    msgtype_any_t m;
+    if (msgtype_decode(MSGTYPE_IMU, le->data, le->datalen, &m) < 0) {
+        count_malformed(le->channel);
+        return;
+    }
     chan_t *c = &E.chans[ci];
-    est_input_from_imu(&m, &c->in[c->n]);
-    c->seq[c->n] = m.seq;
-    E.ev[E.nev++] = (event_t){.chan = ci, .sample = c->n, .utime = m.utime};
+    est_input_from_imu(&m.imu, &c->in[c->n]);
+    c->seq[c->n] = m.imu.seq;
+    E.ev[E.nev++] = (event_t){.chan = ci, .sample = c->n, .utime = m.imu.utime};
     c->n++;
     c->total++;
 }
@@ -258,21 +297,23 @@ static void on_imu(const logreader_event_t *le, int ci)
 /* --score: the reference and the ATTITUDE_* messages as error_logger receives them */
 static void score_message(const logreader_event_t *le, bool is_ref)
 {
-    if (is_ref && E.encoder) {
-        ahrslab_encoder_t m;
-        if (ahrslab_encoder_t_decode(le->data, 0, (int)le->datalen, &m) < 0 || scoreboard_add_encoder(E.sb, &m) < 0) return;
-        E.n_ref_msgs++;
+    msgtype_id_t id = is_ref && E.encoder ? MSGTYPE_ENCODER : MSGTYPE_ATTITUDE;
+    if (!is_ref && msgtype_identify(le->data, le->datalen)->id == MSGTYPE_ATTITUDE_ERROR) return; /* not an estimate */
+    msgtype_any_t m;
+    if (msgtype_decode(id, le->data, le->datalen, &m) < 0) {
+        count_malformed(le->channel);
         return;
     }
-    ahrslab_attitude_t m;
-    if (ahrslab_attitude_t_decode(le->data, 0, (int)le->datalen, &m) < 0) return; /* also: not an attitude_t */
-    if (is_ref) {
-        scoreboard_add_reference(E.sb, &m);
+    if (id == MSGTYPE_ENCODER) {
+        if (scoreboard_add_encoder(E.sb, &m.encoder) < 0) count_malformed(le->channel);
+        else E.n_ref_msgs++;
+    } else if (is_ref) {
+        scoreboard_add_reference(E.sb, &m.attitude);
         E.n_ref_msgs++;
-    } else if (scoreboard_add_estimate(E.sb, le->channel, &m) == -ENOSPC && !E.refused++) {
+    } else if (scoreboard_add_estimate(E.sb, le->channel, &m.attitude) == -ENOSPC && !E.refused++) {
         log_warn("%s: more ATTITUDE_* channels than the %d scored; ignored", le->channel, MAX_EST);
     }
-    ahrslab_attitude_t_decode_cleanup(&m);
+    msgtype_free(id, &m);
 }
 
 static int read_log(void)
@@ -314,7 +355,7 @@ static int read_log(void)
 int main(int argc, char **argv)
 {
     log_init("evaluate", LOG_LEVEL_INFO);
-    enum { O_LOG = 1, O_CONFIG, O_SUMMARY, O_OUTPUT, O_SCORE, O_INPUT, O_REFCH, O_ENCODER, O_OFFSET, O_GAP, O_QUIET, O_NOSITE,
+    enum { O_LOG = 1, O_CONFIG, O_SUMMARY, O_OUTPUT, O_SCORE, O_INPUT, O_REFCH, O_ENCODER, O_OFFSET, O_GAP, O_QUIET, O_NOSITE, O_STRICT,
            O_HELP, O_VERSION, O_HELP_CONFIG };
     static const struct option opts[] = {
         {"log", required_argument, NULL, O_LOG}, {"config", required_argument, NULL, O_CONFIG},
@@ -323,6 +364,7 @@ int main(int argc, char **argv)
         {"reference-channel", required_argument, NULL, O_REFCH}, {"encoder", no_argument, NULL, O_ENCODER},
         {"heading-offset", required_argument, NULL, O_OFFSET}, {"max-gap", required_argument, NULL, O_GAP},
         {"quiet", no_argument, NULL, O_QUIET}, {"no-site", no_argument, NULL, O_NOSITE},
+        {"strict", no_argument, NULL, O_STRICT},
         {"help", no_argument, NULL, O_HELP},
         {"version", no_argument, NULL, O_VERSION}, {"help-config", no_argument, NULL, O_HELP_CONFIG},
         {NULL, 0, NULL, 0},
@@ -354,6 +396,7 @@ int main(int argc, char **argv)
         case O_GAP: E.max_gap_s = service_arg_double("max-gap", optarg, 1e-6, 1e6); break;
         case O_QUIET: E.quiet = true; break;
         case O_NOSITE: E.no_site = true; break;
+        case O_STRICT: E.strict = true; break;
         case 'h':
         case O_HELP: usage(stdout); return 0;
         case O_VERSION: printf("evaluate (ahrslab) %s\n", AHRSLAB_VERSION); return 0;
@@ -373,6 +416,7 @@ int main(int argc, char **argv)
     if (E.score && E.output) die_usage("%s", "--output needs estimators (--config), not --score");
 
     for (int i = 0; i < nconfigs; i++) load_config(configs[i]);
+    refcheck_init(&E.rc);
     if (E.score) {
         scoreboard_settings_t ss = scoreboard_default_settings;
         ss.reference = E.encoder ? SCOREBOARD_REF_ENCODER : SCOREBOARD_REF_FULL;
@@ -437,7 +481,10 @@ int main(int argc, char **argv)
                                       .m = it->m,
                                       .samples = it->samples,
                                       .skipped = estimator_skipped(it->est),
-                                      .compute_ns_per_sample = it->samples ? (double)it->cpu_ns / it->samples : NAN};
+                                      .compute_ns_per_sample = it->samples ? (double)it->cpu_ns / it->samples : NAN,
+                                      .time_skipped = estimator_time(it->est)->skipped,
+                                      .time_steps = estimator_time(it->est)->steps,
+                                      .refs = &E.rc.c};
         }
         total_samples += rows[i].samples;
     }
@@ -451,8 +498,16 @@ int main(int argc, char **argv)
                (long long)E.n_events, (long long)total_samples, wall_s, wall_s > 0 ? total_samples / wall_s : 0.0, cpu_s,
                cpu_s > 0 ? total_samples / cpu_s : 0.0);
     }
-    if (E.summary && metrics_write_summary(E.summary, E.log_path, E.encoder ? "encoder" : "reference", rows, nrows) < 0)
+    if (!E.quiet) metrics_print_malformed(stdout, E.bad, E.nbad);
+    if (E.summary && metrics_write_summary(E.summary, E.log_path, E.encoder ? "encoder" : "reference", rows, nrows,
+                                           E.bad, E.nbad) < 0)
         rc = 1;
+    const refcheck_counts_t *integrity = E.sb ? scoreboard_refcheck(E.sb) : &E.rc.c;
+    if (E.strict && integrity->events) {
+        log_error("%s: --strict: %lld reference integrity events (the first at utime %lld)", E.log_path,
+                  (long long)integrity->events, (long long)integrity->first_event_utime);
+        rc = 1;
+    }
     scoreboard_free(E.sb);
     for (int i = 0; i < E.ninst; i++) {
         metrics_free(E.inst[i].m);

@@ -5,13 +5,15 @@
 #include <stdio.h>
 #include <string.h>
 
-#include <lcm/eventlog.h>
 
 #include "ahrslab_mag_calibration_t.h"
 #include "lcmlog.h"
 #include "linalg.h"
 #include "log.h"
+#include "logreader.h"
+#include "msgtype.h"
 #include "mag_calibrator.h"
+#include "magfit.h"
 #include "timebase.h"
 
 typedef struct {
@@ -136,7 +138,7 @@ static void on_calibration(const lcm_recv_buf_t *rb, const char *chan, const ahr
 static int apply_log(apply_t *a)
 {
     const mc_t *mc = a->mc;
-    lcm_eventlog_t *in = lcm_eventlog_create(mc->log_path, "r");
+    logreader_t *in = logreader_open(mc->log_path);
     if (!in) {
         log_error("--log %s: cannot open the LCM log: %s", mc->log_path, strerror(errno));
         return 2;
@@ -145,30 +147,36 @@ static int apply_log(apply_t *a)
     lcmlog_t *out = lcmlog_create(mc->log_out, err, sizeof err);
     if (!out) {
         log_error("%s", err);
-        lcm_eventlog_destroy(in);
+        logreader_close(in);
         return 1;
     }
-    int ret = 0;
-    int64_t n = 0;
-    lcm_eventlog_event_t *ev;
-    while (ret == 0 && (ev = lcm_eventlog_read_next_event(in))) {
-        ret = lcmlog_write(out, ev->channel, ev->timestamp, ev->data, (size_t)ev->datalen);
-        ahrslab_imu_t m;
-        ahrslab_mag_calibration_t c;
-        if (ret == 0 && !strcmp(ev->channel, mc->cfg.input_channel) &&
-            ahrslab_imu_t_decode(ev->data, 0, ev->datalen, &m) >= 0) {
-            calib_apply(&a->cal, &m);
-            ret = LCMLOG_WRITE(out, ahrslab_imu_t, mc->cfg.output_channel, ev->timestamp, &m);
-            ahrslab_imu_t_decode_cleanup(&m);
-            n++;
-        } else if (ret == 0 && !strcmp(ev->channel, mc->cfg.calibration_channel) &&
-                   ahrslab_mag_calibration_t_decode(ev->data, 0, ev->datalen, &c) >= 0) {
-            take_calibration(a, &c);
-            ahrslab_mag_calibration_t_decode_cleanup(&c);
+    int ret = 0, r = 0;
+    int64_t n = 0, bad = 0;
+    logreader_event_t ev;
+    size_t at;
+    while (ret == 0 && (r = logreader_next(in, &ev, &at)) > 0) {
+        ret = lcmlog_write(out, ev.channel, ev.timestamp, ev.data, ev.datalen);
+        bool imu = !strcmp(ev.channel, mc->cfg.input_channel), cal = !strcmp(ev.channel, mc->cfg.calibration_channel);
+        if (ret < 0 || (!imu && !cal)) continue;
+        msgtype_id_t id = imu ? MSGTYPE_IMU : MSGTYPE_MAG_CALIBRATION;
+        msgtype_any_t m;
+        if (msgtype_decode(id, ev.data, ev.datalen, &m) < 0) {
+            bad++;
+            continue;
         }
-        lcm_eventlog_free_event(ev);
+        if (imu) {
+            calib_apply(&a->cal, &m.imu);
+            ret = LCMLOG_WRITE(out, ahrslab_imu_t, mc->cfg.output_channel, ev.timestamp, &m.imu);
+            n++;
+        } else {
+            take_calibration(a, &m.mag_calibration);
+        }
+        msgtype_free(id, &m);
     }
-    lcm_eventlog_destroy(in);
+    logreader_close(in);
+    if (r < 0) log_warn("--log %s: damaged event at byte %zu: the rest of the log is ignored", mc->log_path, at);
+    if (bad) log_warn("--log %s: %lld malformed messages on %s / %s (skipped)", mc->log_path, (long long)bad,
+                      mc->cfg.input_channel, mc->cfg.calibration_channel);
     if (ret < 0) {
         log_error("%s: cannot write: %s", mc->log_out, strerror(-ret));
         lcmlog_abort(out);

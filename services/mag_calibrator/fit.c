@@ -112,6 +112,7 @@ static void publish(mc_t *mc, const fit_t *f, bool accepted, const char *detail)
         .n_samples = f->n,
         .accepted = accepted,
         .detail = (char *)detail,
+        .source = (char *)bus_instance(mc->bus),
     };
     if (f->have_fit) {
         vec3_to_array(f->fit.hard_iron_ut, msg.hard_iron);

@@ -1,10 +1,11 @@
 /* The input of fit and gyro-bias: IMU_RAW live from the bus, or from an LCM log as fast as possible. */
 #include <errno.h>
-#include <lcm/eventlog.h>
 #include <stdio.h>
 #include <string.h>
 
 #include "log.h"
+#include "logreader.h"
+#include "msgtype.h"
 #include "mag_calibrator.h"
 #include "timebase.h"
 
@@ -65,34 +66,34 @@ static int run_live(input_t *in, double duration_s, double tick_s)
 static int run_log(input_t *in, double duration_s, double tick_s)
 {
     const char *path = in->mc->log_path;
-    lcm_eventlog_t *log = lcm_eventlog_create(path, "r");
+    logreader_t *log = logreader_open(path);
     if (!log) {
         log_error("--log %s: cannot open the LCM log: %s", path, strerror(errno));
         return 2;
     }
     int64_t t0 = 0, next_tick = 0, tick_us = timebase_s_to_us(tick_s), bad = 0, n = 0;
-    lcm_eventlog_event_t *ev;
+    logreader_event_t ev;
+    size_t at;
+    int r = 0;
     bool stop = false;
-    while (!stop && (ev = lcm_eventlog_read_next_event(log))) {
-        ahrslab_imu_t m;
-        if (!strcmp(ev->channel, in->mc->cfg.input_channel)) {
-            if (ahrslab_imu_t_decode(ev->data, 0, ev->datalen, &m) < 0) {
-                bad++;
-            } else {
-                if (n++ == 0) {
-                    t0 = m.utime;
-                    next_tick = t0 + tick_us;
-                }
-                if ((m.utime - t0) * 1e-6 > duration_s) stop = true;
-                for (; !stop && m.utime >= next_tick; next_tick += tick_us) in->tick(in->mc, in->user);
-                if (!stop) stop = feed(in, &m);
-                ahrslab_imu_t_decode_cleanup(&m);
-            }
+    while (!stop && (r = logreader_next(log, &ev, &at)) > 0) {
+        if (strcmp(ev.channel, in->mc->cfg.input_channel)) continue;
+        msgtype_any_t m;
+        if (msgtype_decode(MSGTYPE_IMU, ev.data, ev.datalen, &m) < 0) {
+            bad++;
+            continue;
         }
-        lcm_eventlog_free_event(ev);
+        if (n++ == 0) {
+            t0 = m.imu.utime;
+            next_tick = t0 + tick_us;
+        }
+        if ((m.imu.utime - t0) * 1e-6 > duration_s) stop = true;
+        for (; !stop && m.imu.utime >= next_tick; next_tick += tick_us) in->tick(in->mc, in->user);
+        if (!stop) stop = feed(in, &m.imu);
     }
-    lcm_eventlog_destroy(log);
-    if (bad) log_warn("--log %s: %lld messages on %s are not imu_t (skipped)", path, (long long)bad,
+    logreader_close(log);
+    if (r < 0) log_warn("--log %s: damaged event at byte %zu: the rest of the log is ignored", path, at);
+    if (bad) log_warn("--log %s: %lld messages on %s are not whole imu_t messages (skipped)", path, (long long)bad,
                       in->mc->cfg.input_channel);
     if (!n) log_warn("--log %s: no messages on %s", path, in->mc->cfg.input_channel);
     return 0;

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # The index pulse re-zeroes the count at the same place from either direction: after the first index
-# every message equals the truth counted from the index, FLAG_INDEX_SEEN is set, and repeated passes
-# find no error. The same holds with inverted (active-low) outputs and "active_low": true.
+# every message equals the truth counted from the index, FLAG_INDEX_SEEN is set, each zeroing is flagged
+# FLAG_INDEX_ZEROED on the next message, and repeated passes find no error. The same holds with inverted (active-low) outputs and "active_low": true.
 . "$(dirname "$0")/../lib/harness.sh"
 . "$H_ROOT/tests/lib/encoder.sh"
 
@@ -32,6 +32,10 @@ run() { # name invert active_low
     read -r _ _ count _ lost flags _ < <(tail -n 1 "$dump")
     h_assert "$count" -eq $(($(enc_result counts) - 56)) "$1: final count $count relative to the index"
     h_assert "$flags" -eq 1 "$1: FLAG_INDEX_SEEN and nothing else"
+    # each zeroing by the index is told on the next message (what confirms the count to a scorer)
+    zeroed=$(awk '{ if (int($6 / 8) % 2) n++ } END { print n + 0 }' "$dump")
+    h_assert "$zeroed" -ge 2 "$1: messages with FLAG_INDEX_ZEROED ($zeroed)"
+    h_assert "$zeroed" -le "$(enc_result index_pulses)" "$1: FLAG_INDEX_ZEROED at most once per pulse ($zeroed)"
     h_assert "$lost" -eq 0 "$1: repeated index passes found the count consistent"
 }
 run plain 0 false

@@ -95,10 +95,13 @@ grep -q '^1767225600105000,[0-9.]*,ekf,5.0000,-8.0000,-163.8500,4.0000,-6.0000,-
 st=$(h_log status)
 grep -q "error_logger/error_logger .* running .*2 algorithms against reference" "$st" || h_fail "no running STATUS"
 grep -q "error_logger .* degraded .*no reference on REFERENCE" "$st" || h_fail "not degraded while the reference was gone"
-tail -n 20 "$st" | grep -q "error_logger .* running .* 2 malformed" || h_fail "malformed messages not counted in STATUS"
+tail -n 20 "$st" | grep -q "error_logger .* running .*malformed: ATTITUDE_EKF 1 ATTITUDE_KF 1" ||
+    h_fail "malformed messages not counted per channel in STATUS: $(tail -n 3 "$st")"
+python3 -c 'import json,sys; m=json.load(open(sys.argv[1]))["malformed_messages"]; sys.exit(m != {"ATTITUDE_EKF": 1, "ATTITUDE_KF": 1})' \
+    "$run/summary.json" || h_fail "malformed messages not in the summary: $(head -n 3 "$run/summary.json")"
 awk '/error_logger/ && / degraded / {d = 1} d && /error_logger/ && / running / {r = 1} END {exit !r}' "$st" ||
     h_fail "not running again after the gap"
-grep -q "ATTITUDE_EKF: a message of 5 bytes is not a valid attitude_t" "$(h_log el)" || h_fail "no warning for the malformed message"
+grep -q "ATTITUDE_EKF: a malformed message (5 bytes, not a whole attitude_t)" "$(h_log el)" || h_fail "no warning for the malformed message"
 
 # ATTITUDE_ERROR: both algorithms, several times, running RMSE = the known offsets
 check errors "$H_BUILD/gen/python" "$H_TMP/errors.lcm" >"$H_TMP/errors.txt" || h_fail "decoding ATTITUDE_ERROR"

@@ -5,7 +5,8 @@ standard library and the generated Python bindings (build/gen/python; no lcm mod
   imu_log.py make OUT.lcm --scenario tumble|planar|rest|tilt|spin [options]
       a sensor with a known hard iron b and soft iron S (raw = S m_body + b + noise) in a field
       m_ned; prints the correction the fit should find, W = S^-1 scaled to det 1, as JSON
-  imu_log.py calmsg OUT.lcm --hard-iron x,y,z --soft-iron 9 numbers [--rejected]
+  imu_log.py calmsg OUT.lcm --hard-iron x,y,z --soft-iron 9 numbers [--rejected] [--source NAME]
+             [--detail TEXT] [--fit-error PCT]
       one MAG_CALIBRATION message
   imu_log.py dump LOG --channel IMU
       one line per imu_t: utime seq flags mag_valid gx gy gz ax ay az mx my mz
@@ -165,11 +166,12 @@ def cmd_calmsg(a, ahrslab):
     m.soft_iron = floats(a.soft_iron, 9, "soft-iron")
     m.field_ut = 50.0
     m.expected_field_ut = 50.0
-    m.fit_error_pct = 0.5
+    m.fit_error_pct = a.fit_error
     m.coverage_pct = 95.0
     m.n_samples = 1000
     m.accepted = not a.rejected
-    m.detail = "from the test helper"
+    m.detail = a.detail
+    m.source = a.source
     write_log(a.out, [(m.utime, a.channel, m.encode())])
 
 
@@ -205,6 +207,9 @@ def main():
     cm.add_argument("--hard-iron", required=True)
     cm.add_argument("--soft-iron", required=True)
     cm.add_argument("--rejected", action="store_true")
+    cm.add_argument("--source", default="mag_calibrator")
+    cm.add_argument("--detail", default="from the test helper")
+    cm.add_argument("--fit-error", type=float, default=0.5)
     cm.add_argument("--start-utime", type=int, default=1782993600000000)
     cm.add_argument("--channel", default="MAG_CALIBRATION")
     du = sub.add_parser("dump")

@@ -70,6 +70,34 @@ START_TEST(publish_and_dispatch)
 }
 END_TEST
 
+/* malformed messages reach no handler, are counted per channel on STATUS and leave nothing allocated */
+START_TEST(malformed_messages_counted_not_delivered)
+{
+    counts_t c = {0};
+    bus_t *bus = make_bus(&c);
+    ck_assert_ptr_nonnull(BUS_SUBSCRIBE(bus, ahrslab_imu_t, "IMU_RAW", on_imu, &c));
+    uint8_t buf[256];
+    ahrslab_imu_t m = {.utime = 1, .seq = 1};
+    int n = ahrslab_imu_t_encode(buf, 0, sizeof buf, &m);
+    for (int i = 0; i < 30; i++) lcm_publish(bus_lcm(bus), "IMU_RAW", buf, n - 1 - i % 20); /* truncated */
+    lcm_publish(bus_lcm(bus), "IMU_RAW", "not a message at all", 20);
+    ahrslab_status_t st = {.service = "x", .instance = "y", .detail = "z"};
+    uint8_t sb[256];
+    int sn = ahrslab_status_t_encode(sb, 0, sizeof sb, &st);
+    lcm_publish(bus_lcm(bus), "IMU_RAW", sb, sn); /* another type on the channel */
+    ck_assert_int_eq(ahrslab_imu_t_publish(bus_lcm(bus), "IMU_RAW", &m), 0);
+    sb[8 + 8 + 3] = 200; /* a status whose service string claims 200 bytes */
+    lcm_publish(bus_lcm(bus), "STATUS", sb, sn);
+    ck_assert_int_eq(bus_run_for(bus, 100 * 1000000LL), 0);
+    ck_assert_int_eq(c.imu, 1);
+    ck_assert_int_eq(bus_malformed(bus), 33);
+    bus_publish_status(bus);
+    ck_assert_int_eq(bus_run_for(bus, 50 * 1000000LL), 0);
+    ck_assert_msg(strstr(c.last_detail, "malformed: IMU_RAW 32 STATUS 1"), "detail: %s", c.last_detail);
+    bus_free(bus);
+}
+END_TEST
+
 static void tick(bus_t *bus, void *user)
 {
     counts_t *c = user;
@@ -234,6 +262,7 @@ static Suite *bus_suite(void)
     TCase *tc = tcase_create("loop");
     tcase_set_timeout(tc, 20);
     tcase_add_test(tc, publish_and_dispatch);
+    tcase_add_test(tc, malformed_messages_counted_not_delivered);
     tcase_add_test(tc, timers_fire_at_their_period);
     tcase_add_test(tc, stop_from_callback_ends_run);
     tcase_add_test(tc, sigterm_and_sigint_stop_cleanly);

@@ -296,8 +296,9 @@ START_TEST(summary_json)
     metrics_add_estimate(b, 0, eul(0, 0, 0));
     metrics_flush(a);
     metrics_flush(b);
-    metrics_row_t rows[2] = {{"ekf \"x\"", a, 10, 1, 250.0}, {"cf", b, 5, 0, NAN}};
-    ck_assert_int_eq(metrics_write_summary(path, "run.lcm", "reference", rows, 2), 0);
+    metrics_row_t rows[2] = {{.name = "ekf \"x\"", .m = a, .samples = 10, .skipped = 1, .compute_ns_per_sample = 250.0},
+                             {.name = "cf", .m = b, .samples = 5, .compute_ns_per_sample = NAN}};
+    ck_assert_int_eq(metrics_write_summary(path, "run.lcm", "reference", rows, 2, NULL, 0), 0);
     char *text = cfg_read_file(path, 1 << 20, NULL);
     ck_assert_ptr_nonnull(text);
     ck_assert_msg(strstr(text, "\"source\": \"run.lcm\", \"reference\": \"reference\""), "%s", text);
@@ -314,7 +315,7 @@ START_TEST(summary_json)
     char cmd[300];
     snprintf(cmd, sizeof cmd, "test $(ls %s | wc -l) -eq 1", dir);
     ck_assert_int_eq(system(cmd), 0);
-    ck_assert_int_lt(metrics_write_summary("/nonexistent-dir/s.json", "x", "reference", rows, 2), 0);
+    ck_assert_int_lt(metrics_write_summary("/nonexistent-dir/s.json", "x", "reference", rows, 2, NULL, 0), 0);
     unlink(path);
     rmdir(dir);
     metrics_free(a);
@@ -410,7 +411,7 @@ START_TEST(axes_table)
     metrics_add_reference(a, &(metrics_ref_t){.utime = 0, .angle = {0, 0, 0}, .axis_valid = {false, true, false}, .scored = true});
     metrics_add_estimate(a, 0, eul(0, 2.5, 0));
     metrics_flush(a);
-    metrics_row_t row = {"kalman", a, 1, 0, NAN};
+    metrics_row_t row = {.name = "kalman", .m = a, .samples = 1, .compute_ns_per_sample = NAN};
     char *text = NULL;
     size_t len = 0;
     FILE *f = open_memstream(&text, &len);

@@ -115,6 +115,31 @@ START_TEST(failed_write_keeps_rows)
 }
 END_TEST
 
+/* a full disk in the middle of a row: the file is cut back to its last whole row, the rest is kept,
+ * and what is on disk is counted exactly (before: the file ended in half a row) */
+START_TEST(full_disk_leaves_whole_rows)
+{
+    char err[600];
+    rowfile_t *f = rowfile_create(path, "h\n", 0, err, sizeof err);
+    ck_assert_ptr_nonnull(f);
+    signal(SIGXFSZ, SIG_IGN);
+    struct rlimit lim = {.rlim_cur = 2 + 3 * 8 + 5, .rlim_max = RLIM_INFINITY}; /* room for 3 rows and 5 bytes */
+    ck_assert_int_eq(setrlimit(RLIMIT_FSIZE, &lim), 0);
+    for (int i = 0; i < 10; i++) ck_assert_int_eq(rowfile_append(f, "1234567\n", 8), 0);
+    ck_assert_int_lt(rowfile_flush(f, err, sizeof err), 0);
+    ck_assert_int_eq(rowfile_written(f), 3);
+    char *t = contents();
+    ck_assert_str_eq(t, "h\n1234567\n1234567\n1234567\n");
+    free(t);
+    lim.rlim_cur = RLIM_INFINITY;
+    ck_assert_int_eq(setrlimit(RLIMIT_FSIZE, &lim), 0);
+    ck_assert_int_eq(rowfile_close(f, err, sizeof err), 0);
+    t = contents();
+    ck_assert_int_eq(strlen(t), 2 + 10 * 8);
+    free(t);
+}
+END_TEST
+
 static Suite *rowfile_suite(void)
 {
     Suite *s = suite_create("rowfile");
@@ -124,6 +149,7 @@ static Suite *rowfile_suite(void)
     tcase_add_test(tc, existing_file_is_refused);
     tcase_add_test(tc, bounded_memory);
     tcase_add_test(tc, failed_write_keeps_rows);
+    tcase_add_test(tc, full_disk_leaves_whole_rows);
     suite_add_tcase(s, tc);
     return s;
 }
