@@ -8,6 +8,7 @@
 #include <string.h>
 #include <sys/select.h>
 #include <sys/signalfd.h>
+#include <time.h>
 #include <unistd.h>
 
 #include "log.h"
@@ -113,6 +114,7 @@ bus_t *bus_new(const char *service, const char *instance, const char *url, char 
     bus->sigfd = signalfd(-1, &mask, SFD_NONBLOCK | SFD_CLOEXEC);
     if (bus->sigfd < 0) goto fail_errno;
     signal(SIGPIPE, SIG_IGN);
+    signal(SIGXFSZ, SIG_IGN); /* a file-size limit: the write fails with EFBIG and is reported, like a full disk */
 
     bus->state = AHRSLAB_STATUS_T_STATE_STARTING;
     bus->last_hb_ns = timebase_mono_ns();
@@ -131,6 +133,16 @@ void bus_free(bus_t *bus)
     if (!bus) return;
     if (bus->sigfd >= 0) {
         close(bus->sigfd);
+        /* a second SIGTERM or SIGINT (Ctrl-C to the group and the launcher's SIGTERM) may still be
+         * pending: consumed here, or restoring the mask would kill the process on its way out (exit 143
+         * instead of 0, before a caller's last writes) */
+        sigset_t mask;
+        sigemptyset(&mask);
+        sigaddset(&mask, SIGINT);
+        sigaddset(&mask, SIGTERM);
+        sigaddset(&mask, SIGHUP);
+        const struct timespec now = {0, 0};
+        while (sigtimedwait(&mask, NULL, &now) > 0) {}
         sigprocmask(SIG_SETMASK, &bus->old_mask, NULL);
     }
     if (bus->lcm) lcm_destroy(bus->lcm);

@@ -206,6 +206,10 @@ int rec_csv_next(rec_csv_t *r, rec_csv_row_t *row, char *err, size_t errlen)
     memset(row, 0, sizeof *row);
     row->line = r->lineno;
     if ((ret = number(&x, C_T, true, &row->t_s)) < 0) return ret;
+    if (!(fabs(row->t_s) <= REC_CSV_MAX_T_S)) /* beyond, t in us does not fit a utime (int64) or is no time */
+        return fail(err, errlen, "%s: line %ld, column %d (t): %.9g is out of range (expected seconds within +-%g: "
+                    "the UNIX time or the time since the start)", r->path, r->lineno, r->field_of[C_T] + 1, row->t_s,
+                    REC_CSV_MAX_T_S);
     if (!(row->t_s > r->prev_t))
         return fail(err, errlen, "%s: line %ld, column %d (t): %.9g does not increase (previous row: %.9g)", r->path,
                     r->lineno, r->field_of[C_T] + 1, row->t_s, r->prev_t);

@@ -5,7 +5,7 @@
  * (0/1: the rows that are scored). Columns are found by name, in any order. t, gx..gz and ax..az are
  * required; mx..mz, qw..qz and movement are optional, each group all or none. "nan" marks a missing
  * value where one may be missing (a magnetometer sample, a reference that dropped out). t must
- * increase. Anything else malformed is an error naming file, line and column, e.g.
+ * increase and lie within +-REC_CSV_MAX_T_S. Anything else malformed is an error naming file, line and column, e.g.
  *     X.csv: line 17, column 5 (ax): "1.2.3" is not a number
  * Functions that fail return NULL / a negative errno and write that message into err. */
 #ifndef AHRSLAB_RECORDING_CSV_H
@@ -20,6 +20,8 @@
 #define REC_CSV_MAG 1u
 #define REC_CSV_REFERENCE 2u
 #define REC_CSV_MOVEMENT 4u
+
+#define REC_CSV_MAX_T_S 1e10 /* s: UNIX times up to the year 2286; beyond, t in us overflows a utime */
 
 typedef struct {
     long line;          /* line number in the file (the header is line 1) */

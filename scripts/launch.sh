@@ -321,14 +321,18 @@ stop_all() {
         stop_pid "${P_NAME[i]}" "${PID[i]}"
         RC[i]=$STOP_RC
         STATE[i]=stopped
-        [ "$STOP_RC" -eq 0 ] || say "${P_NAME[i]} exited with $(status_text "$STOP_RC") on SIGTERM"
+        if [ "$STOP_RC" -ne 0 ]; then # it could not finish what it had (a summary, a file): the run failed
+            say "${P_NAME[i]} exited with $(status_text "$STOP_RC") on SIGTERM:"
+            log_tail "$RUN/logs/${P_NAME[i]}.log" 5
+            FAIL=1
+        fi
         rm -f "$RUN/pids/${P_NAME[i]}"
     done
     alive "$STATUS_PID" && stop_pid status_monitor "$STATUS_PID"
     if alive "$REC_PID"; then
         nap 0.5 # lcm-logger 1.3.1 drops what it has not yet written when it exits (docs/developing.md#lcm-131-pitfalls, 10)
         stop_pid recorder "$REC_PID"
-        [ "$STOP_RC" -eq 0 ] || say "recorder exited with $(status_text "$STOP_RC")"
+        [ "$STOP_RC" -eq 0 ] || { say "recorder exited with $(status_text "$STOP_RC")"; FAIL=1; }
         rm -f "$RUN/pids/recorder"
     fi
     PID=() REC_PID="" STATUS_PID=""
@@ -417,6 +421,13 @@ while [ $STOP -eq 0 ]; do
         break
     fi
     if ((t - T_UP >= 1500000)); then report_status settled; else report_status; fi
+    if [ -n "$REC_PID" ] && ! alive "$REC_PID"; then # a full disk, or lcm-logger failed: no record of the run
+        wait "$REC_PID"
+        say "the recorder (lcm-logger) stopped ($(status_text $?)): the run is no longer recorded"
+        log_tail "$RUN/logs/recorder.log"
+        REC_PID="" FAIL=1 STOP=1 REASON="the recorder stopped"
+        break
+    fi
     for ((i = 0; i < P_N && STOP == 0; i++)); do
         name=${P_NAME[i]}
         case ${STATE[i]} in
@@ -511,6 +522,13 @@ if [ "$P_PLOTS" -eq 1 ]; then
         fi
     done
 fi
+summaries=0
+for s in "$RUN"/summary.json "$RUN"/*-restart-*/summary.json; do [ -s "$s" ] && summaries=$((summaries + 1)); done
+for ((i = 0; i < P_N; i++)); do # a scored run without its summary has failed, whatever else went well
+    [ "$(basename "${P_PROG[i]}")" = error_logger ] && [ "${RC[i]:-x}" != 2 ] && [ $summaries -eq 0 ] &&
+        { say "no summary.json in $RUN: the error logger did not write it (see logs/${P_NAME[i]}.log)"; FAIL=1; }
+done
 rm -f "$RUN/logs/.probe.err" "$RUN/logs/.status_monitor.json"
 say "run directory $RUN"
+[ $FAIL -eq 0 ] || say "the run FAILED (the reasons are above)"
 exit $FAIL

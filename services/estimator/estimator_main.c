@@ -100,6 +100,13 @@ static void on_watchdog(bus_t *bus, void *user)
                       (timebase_mono_ns() - a->last_in_ns) * 1e-9, a->n_in ? "" : " (none since start)");
 }
 
+/* the site the config names is loaded here, so that --check-config finds what a start would */
+static int validate(const char *source, void *config, cfg_error_t *err)
+{
+    est_context_t ctx;
+    return estimator_context(config, strcmp(source, "(defaults)") ? source : NULL, &ctx, err);
+}
+
 int main(int argc, char **argv)
 {
     service_desc_t desc = {
@@ -112,6 +119,7 @@ int main(int argc, char **argv)
         .config_required = true,
         .options = OPTIONS,
         .on_option = on_option,
+        .validate = validate,
     };
     service_ctx_t ctx;
     service_start(argc, argv, &desc, &ctx);

@@ -123,18 +123,33 @@ static const char *config_base(const char *source)
     return strcmp(source, "(defaults)") ? source : "config/mag_calibrator.json";
 }
 
+/* Everything the config names is loaded here, so that --check-config (and launch.sh --check) finds what
+ * a start would: the site file, and the calibration file that apply reads (missing is fine for apply:
+ * it passes the data through; broken is not). */
 static int validate(const char *source, void *config, cfg_error_t *err)
 {
     mc_config_t *c = config;
-    if (!c->site_file[0]) return 0;
     char path[512];
-    if (cfg_resolve_path(config_base(source), c->site_file, path, sizeof path) < 0) {
-        snprintf(err->msg, sizeof err->msg, "%s: $.site_file: path too long", source);
+    if (c->site_file[0]) {
+        if (cfg_resolve_path(config_base(source), c->site_file, path, sizeof path) < 0) {
+            snprintf(err->msg, sizeof err->msg, "%s: $.site_file: path too long", source);
+            return -EINVAL;
+        }
+        site_t s;
+        site_field_t f;
+        int ret = site_load_field(path, timebase_utime_now(), &s, &f, err);
+        if (ret < 0) return ret;
+    }
+    const char *mode = MC.ctx.argc > 0 ? MC.ctx.argv[0] : NULL; /* no mode: --check-config */
+    if (mode && strcmp(mode, "apply")) return 0;
+    if (MC.output) snprintf(path, sizeof path, "%s", MC.output);
+    else if (cfg_resolve_path(config_base(source), c->calibration_file, path, sizeof path) < 0) {
+        snprintf(err->msg, sizeof err->msg, "%s: $.calibration_file: path too long", source);
         return -EINVAL;
     }
-    site_t s;
-    site_field_t f;
-    return site_load_field(path, timebase_utime_now(), &s, &f, err);
+    calib_t cal;
+    int ret = calib_load(path, &cal, err);
+    return ret == -ENOENT ? 0 : ret;
 }
 
 int main(int argc, char **argv)
@@ -195,12 +210,6 @@ int main(int argc, char **argv)
         cfg_error_t err;
         if (site_load_field(MC.site_path, timebase_utime_now(), &s, &MC.site, &err) < 0) cfg_exit(&err);
         MC.have_site = true;
-    }
-    if (run == mc_apply) { /* a broken calibration file is a config error: exit 2 before the bus */
-        calib_t c;
-        cfg_error_t err;
-        int ret = calib_load(MC.cal_path, &c, &err);
-        if (ret < 0 && ret != -ENOENT) cfg_exit(&err);
     }
     if (!MC.log_path) MC.bus = service_bus(&MC.ctx, "mag_calibrator");
     int rc = run(&MC);

@@ -124,6 +124,10 @@ START_TEST(malformed_rows)
     expect_error(HEADER "0,0,0,0,0,0,inf,10,20,1,1,0,0,0,1\n",
                  "line 2, column 7 (az): \"inf\" is not allowed (expected a finite number)");
     expect_error(HEADER ROW1 "\n", "line 3: empty line (expected 15 fields)");
+    /* a time whose microseconds do not fit a utime (before: utime INT64_MIN, and exit 0) */
+    expect_error(HEADER "1e15,0,0,0,0,0,9.8,10,20,-40,1,0,0,0,1\n",
+                 "line 2, column 1 (t): 1e+15 is out of range (expected seconds within +-1e+10: the UNIX time or "
+                 "the time since the start)");
 }
 END_TEST
 
