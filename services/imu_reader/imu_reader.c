@@ -38,7 +38,8 @@ typedef struct {
     char channel[64];
     double drain_hz;
     double settle_s;
-    double retry_min_s, retry_max_s;
+    double retry_min_s, retry_max_s, retry_recent_max_s;
+    int retry_immediate;
     double period_tau_s;
     int rt_priority;
 } imu_config_t;
@@ -66,6 +67,11 @@ static const cfg_field_t FIELDS[] = {
     CFG_DOUBLE(imu_config_t, settle_s, "settle_s", 0, 2, 0.1, "s", "samples dropped after (re)initialising the chip"),
     CFG_DOUBLE(imu_config_t, retry_min_s, "retry_min_s", 0.01, 60, 0.25, "s", "first retry delay after a fault"),
     CFG_DOUBLE(imu_config_t, retry_max_s, "retry_max_s", 0.01, 600, 5, "s", "retry delay cap (doubling back-off)"),
+    CFG_INT(imu_config_t, retry_immediate, "retry_immediate", 0, 100, 3, "",
+            "after a bus error while streaming, retries at once (the next drain tick) before any back-off"),
+    CFG_DOUBLE(imu_config_t, retry_recent_max_s, "retry_recent_max_s", 0.001, 600, 0.1, "s",
+               "retry delay cap while the chip streamed within the last 10 s (there the delay doubles from one "
+               "drain period: a glitch costs milliseconds)"),
     CFG_DOUBLE(imu_config_t, period_tau_s, "period_tau_s", 1, 3600, 30, "s",
                "time constant of the sample-period estimate (the chip clock drifts with temperature)"),
     CFG_INT(imu_config_t, rt_priority, "rt_priority", 0, 99, 40, "",
@@ -123,6 +129,8 @@ typedef struct {
     phase_t phase;
     int64_t next_try_ns;
     double backoff_s;
+    int fast_left;            /* immediate retries left after a bus error while streaming */
+    int64_t streamed_ns;      /* when the chip last streamed (0 = never) */
     int64_t settle_until;     /* frames below this index are dropped */
     int64_t last_seq;
     int64_t last_utime;
@@ -137,6 +145,8 @@ typedef struct {
 } reader_t;
 
 static reader_t R;
+
+#define RECENT_NS 10000000000LL /* a chip that streamed this recently is retried at retry_recent_max_s */
 
 static void fatal(const char *msg)
 {
@@ -154,9 +164,20 @@ static void degraded(phase_t phase, const char *why)
         snprintf(R.reason, sizeof R.reason, "%s", why);
     }
     R.phase = phase;
-    R.next_try_ns = timebase_mono_ns() + (int64_t)(R.backoff_s * 1e9);
-    bus_set_state(R.bus, AHRSLAB_STATUS_T_STATE_DEGRADED, "%s; retrying in %.2g s", why, R.backoff_s);
-    R.backoff_s = fmin(R.backoff_s * 2, R.cfg.retry_max_s);
+    /* a chip that streamed a moment ago most likely had a glitch (a NACK, a brown-out of a few ms): at
+     * once a few times, then at most retry_recent_max_s apart for a while; long-gone chips back off */
+    int64_t now = timebase_mono_ns();
+    double cap = R.cfg.retry_max_s, delay;
+    if (R.streamed_ns && now - R.streamed_ns < RECENT_NS) cap = fmin(cap, R.cfg.retry_recent_max_s);
+    if (R.fast_left > 0) {
+        R.fast_left--;
+        delay = 0;
+    } else {
+        delay = fmin(R.backoff_s, cap);
+        R.backoff_s = fmin(R.backoff_s * 2, cap);
+    }
+    R.next_try_ns = now + (int64_t)(delay * 1e9);
+    bus_set_state(R.bus, AHRSLAB_STATUS_T_STATE_DEGRADED, "%s; retrying in %.2g s", why, delay);
 }
 
 /* The AK8963 failed alone (dev.mag_err): gyro and accel stream on; it is tried again after its own
@@ -299,9 +320,10 @@ static void bus_error(const char *during)
 {
     char why[320];
     snprintf(why, sizeof why, "bus error %s: %s", during, R.dev.err);
-    R.backoff_s = R.cfg.retry_min_s;
+    R.backoff_s = fmin(R.cfg.retry_min_s, 1.0 / R.cfg.drain_hz); /* then doubling, from one drain period */
+    R.fast_left = R.cfg.retry_immediate;
+    R.streamed_ns = timebase_mono_ns();
     degraded(PHASE_RECOVER, why);
-    R.next_try_ns = 0; /* the first retry at the next tick: most glitches are single transfers */
 }
 
 static void drain(void)
