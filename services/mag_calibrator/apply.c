@@ -95,30 +95,41 @@ static void on_imu(const lcm_recv_buf_t *rb, const char *chan, const ahrslab_imu
     else bus_count_dropped(bus, 1);
 }
 
-static bool spd(const double w[9])
-{
-    double ev[3];
-    for (int i = 0; i < 9; i++)
-        if (!isfinite(w[i])) return false;
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < i; j++)
-            if (fabs(w[i * 3 + j] - w[j * 3 + i]) > 1e-6) return false;
-    return la_sym_eig(3, w, ev, NULL) == 0 && ev[0] > 0;
-}
-
-/* A fit published on the bus takes effect at once, even before (or without) the file on this host.
- * Returns true when the calibration changed. */
+/* A fit from the bus is applied at once, even before (or without) the file on this host, but LCM has no
+ * authentication: whoever reaches the multicast group can publish. So only a fit of the configured
+ * source, and only one that passes this config's fit gates as a fit here would (the matrix symmetric
+ * positive definite with det 1, as magfit makes it). Returns true when the calibration changed. */
 static bool take_calibration(apply_t *a, const ahrslab_mag_calibration_t *m)
 {
+    const mc_t *mc = a->mc;
     if (!m->accepted) return false;
-    vec3_t b = vec3_from_array(m->hard_iron);
-    if (!isfinite(b.x) || !isfinite(b.y) || !isfinite(b.z) || !spd(m->soft_iron)) {
-        log_warn("%s: accepted calibration with an invalid matrix ignored", a->mc->cfg.calibration_channel);
+    char why[600] = "";
+    magfit_result_t r = {.hard_iron_ut = vec3_from_array(m->hard_iron), .field_ut = m->field_ut,
+                         .fit_error_pct = m->fit_error_pct, .n_samples = m->n_samples};
+    memcpy(r.soft_iron, m->soft_iron, sizeof r.soft_iron);
+    double ev[3] = {0, 0, 0};
+    bool finite = isfinite(r.hard_iron_ut.x) && isfinite(r.hard_iron_ut.y) && isfinite(r.hard_iron_ut.z);
+    for (int i = 0; i < 9; i++) finite = finite && isfinite(r.soft_iron[i]);
+    bool symmetric = finite;
+    for (int i = 0; i < 3 && symmetric; i++)
+        for (int j = 0; j < i; j++) symmetric = symmetric && fabs(r.soft_iron[i * 3 + j] - r.soft_iron[j * 3 + i]) < 1e-6;
+    if (!mc->cfg.calibration_source[0] || strcmp(m->source, mc->cfg.calibration_source))
+        snprintf(why, sizeof why, "from \"%s\", not from the configured calibration_source \"%s\"", m->source,
+                 mc->cfg.calibration_source);
+    else if (!symmetric || la_sym_eig(3, r.soft_iron, ev, NULL) < 0 || !(ev[0] > 0) ||
+             fabs(ev[0] * ev[1] * ev[2] - 1) > 1e-3)
+        snprintf(why, sizeof why, "its soft-iron matrix is not symmetric positive definite with determinant 1");
+    else {
+        r.anisotropy = ev[2] / ev[0];
+        magfit_check(&r, m->coverage_pct, mc->have_site ? mc->site.field_ut : NAN, &mc->cfg.fit.gates, why, sizeof why);
+    }
+    if (why[0]) {
+        log_warn("%s: calibration ignored: %s", mc->cfg.calibration_channel, why);
         return false;
     }
-    calib_set_mag(&a->cal, b, m->soft_iron);
+    calib_set_mag(&a->cal, r.hard_iron_ut, r.soft_iron);
     char src[300];
-    snprintf(src, sizeof src, "%s (%s)", a->mc->cfg.calibration_channel, m->detail);
+    snprintf(src, sizeof src, "%s (%s, %s)", mc->cfg.calibration_channel, m->source, m->detail);
     describe(a, src);
     a->problem[0] = '\0';
     log_info("new calibration: %s", a->detail);

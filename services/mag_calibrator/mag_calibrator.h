@@ -53,7 +53,7 @@ typedef struct {
 } mc_accel_config_t;
 
 typedef struct {
-    char input_channel[64], output_channel[64], calibration_channel[64];
+    char input_channel[64], output_channel[64], calibration_channel[64], calibration_source[64];
     char calibration_file[256], site_file[256]; /* relative to the config file */
     double input_timeout_s;   /* no input for this long: DEGRADED */
     mc_fit_config_t fit;

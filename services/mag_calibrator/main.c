@@ -82,6 +82,9 @@ static const cfg_field_t FIELDS[] = {
     CFG_STRING(mc_config_t, output_channel, "output_channel", "IMU", "apply: channel of the calibrated imu_t"),
     CFG_STRING(mc_config_t, calibration_channel, "calibration_channel", "MAG_CALIBRATION",
                "mag_calibration_t channel: fit publishes on it, apply takes new calibrations from it"),
+    CFG_STRING(mc_config_t, calibration_source, "calibration_source", "mag_calibrator",
+               "apply: take a calibration from the bus only from the fit of this instance (its config's instance), "
+               "and only when it passes this config's fit gates; \"\" = none from the bus"),
     CFG_STRING(mc_config_t, calibration_file, "calibration_file", "mag_cal.json",
                "calibration file, relative to this config file"),
     CFG_STRING(mc_config_t, site_file, "site_file", "site.json",

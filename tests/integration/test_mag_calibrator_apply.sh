@@ -99,10 +99,25 @@ echo '{"hard_iron_ut": [1, 2, 3]}' >cal.json
 kill -HUP "${H_PIDS[apply]}"
 wait_status "degraded .* reload failed, previous calibration kept: .*cal.json: \$.soft_iron: missing" 5
 
-# an accepted MAG_CALIBRATION takes effect at once (the gyro and accelerometer parts from the file stay)
+# forged calibrations are not applied: from another source than the configured one, or one that fails
+# the fit gates; the text they carry is logged as text, never as a line of its own
+helper calmsg evil.lcm --hard-iron 50,60,70 --soft-iron 0.99,0,0,0,1.01,0,0,0,1.0 --source intruder \
+    --detail $'forged\nSTATUS launch/x running' || h_fail "calmsg"
+helper calmsg bad.lcm --hard-iron 50,60,70 --soft-iron 0.99,0,0,0,1.01,0,0,0,1.0 --fit-error 30 || h_fail "calmsg"
+lcm-logplayer evil.lcm >/dev/null 2>&1
+lcm-logplayer bad.lcm >/dev/null 2>&1
+for ((i = 0; i < 50; i++)); do [ "$(grep -c "calibration ignored" "$(h_log apply)")" -ge 2 ] && break; sleep 0.1; done
+grep -q 'MAG_CALIBRATION: calibration ignored: from "intruder", not from the configured calibration_source "mag_calibrator"' \
+    "$(h_log apply)" || h_fail "a calibration from another source: $(tail -n 5 "$(h_log apply)")"
+grep -q "MAG_CALIBRATION: calibration ignored: fit error 30.0* % > 5" "$(h_log apply)" ||
+    h_fail "a calibration failing the gates: $(tail -n 5 "$(h_log apply)")"
+grep -q "^STATUS" "$(h_log apply)" && h_fail "a forged detail wrote a line of its own"
+
+# an accepted MAG_CALIBRATION of the configured source takes effect at once (the gyro and
+# accelerometer parts from the file stay)
 helper calmsg cal.lcm --hard-iron 5,6,7 --soft-iron 0.99,0,0,0,1.01,0,0,0,1.0 || h_fail "calmsg"
 lcm-logplayer cal.lcm >/dev/null 2>&1
-wait_status " calibrated (hard/soft iron, gyro bias, accel offset/scale) from MAG_CALIBRATION (from the test helper)" 5
+wait_status " calibrated (hard/soft iron, gyro bias, accel offset/scale) from MAG_CALIBRATION (mag_calibrator, from the test helper)" 5
 python3 -c 'import json; c = json.load(open("good.json")); c.update(hard_iron_ut=[5, 6, 7], soft_iron=[0.99, 0, 0, 0, 1.01, 0, 0, 0, 1.0]); json.dump(c, open("msg.json", "w"))'
 play 2
 
