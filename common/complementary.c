@@ -6,56 +6,69 @@
 
 static const char *const MODES[] = {"quaternion", "paper", NULL};
 
+/* The defaults, each once: the settings struct and the JSON table both name them (standard C allows no
+ * member of a const struct in a static initializer). */
+#define COMPLEMENTARY_DEF_MODE COMPLEMENTARY_QUATERNION
+#define COMPLEMENTARY_DEF_TAU_ACC_S 3.0
+#define COMPLEMENTARY_DEF_TAU_MAG_S 9.0
+#define COMPLEMENTARY_DEF_ACC_LOWPASS_S 0.05
+#define COMPLEMENTARY_DEF_ACC_INERTIAL_LP_S 2.0
+#define COMPLEMENTARY_DEF_ACC_WEIGHT_LO 0.1
+#define COMPLEMENTARY_DEF_ACC_WEIGHT_HI 0.2
+#define COMPLEMENTARY_DEF_BIAS_ESTIMATION true
+#define COMPLEMENTARY_DEF_BIAS_REST_TAU_S 0.3
+#define COMPLEMENTARY_DEF_BIAS_MOTION_GAIN 0.005
+#define COMPLEMENTARY_DEF_BIAS_MAX_DEG_S 5.0
+#define COMPLEMENTARY_DEF_INIT_S 2.0
+
 const complementary_settings_t complementary_default_settings = {
-    .mode = COMPLEMENTARY_QUATERNION,
-    .tau_acc_s = 3.0,
-    .tau_mag_s = 9.0,
-    .acc_lowpass_s = 0.05,
-    .acc_inertial_lp_s = 2.0,
-    .acc_weight_lo = 0.1,
-    .acc_weight_hi = 0.2,
-    .bias_estimation = true,
-    .bias_rest_tau_s = 0.3,
-    .bias_motion_gain = 0.005,
-    .bias_max_deg_s = 5.0,
+    .mode = COMPLEMENTARY_DEF_MODE,
+    .tau_acc_s = COMPLEMENTARY_DEF_TAU_ACC_S,
+    .tau_mag_s = COMPLEMENTARY_DEF_TAU_MAG_S,
+    .acc_lowpass_s = COMPLEMENTARY_DEF_ACC_LOWPASS_S,
+    .acc_inertial_lp_s = COMPLEMENTARY_DEF_ACC_INERTIAL_LP_S,
+    .acc_weight_lo = COMPLEMENTARY_DEF_ACC_WEIGHT_LO,
+    .acc_weight_hi = COMPLEMENTARY_DEF_ACC_WEIGHT_HI,
+    .bias_estimation = COMPLEMENTARY_DEF_BIAS_ESTIMATION,
+    .bias_rest_tau_s = COMPLEMENTARY_DEF_BIAS_REST_TAU_S,
+    .bias_motion_gain = COMPLEMENTARY_DEF_BIAS_MOTION_GAIN,
+    .bias_max_deg_s = COMPLEMENTARY_DEF_BIAS_MAX_DEG_S,
     .checks = EST_CHECKS_DEFAULT,
-    .init_s = 2.0,
+    .init_s = COMPLEMENTARY_DEF_INIT_S,
 };
 
-#define D complementary_default_settings
 #define T complementary_settings_t
 const cfg_field_t complementary_config_fields[] = {
-    CFG_ENUM(T, mode, "mode", MODES, D.mode,
+    CFG_ENUM(T, mode, "mode", MODES, COMPLEMENTARY_DEF_MODE,
              "\"quaternion\": quaternion integration, bias estimation, adaptive gains; \"paper\": the paper's "
              "Euler-angle filter (eq. 21-23)"),
-    CFG_DOUBLE(T, tau_acc_s, "tau_acc_s", 0.001, 1e4, D.tau_acc_s, "s",
+    CFG_DOUBLE(T, tau_acc_s, "tau_acc_s", 0.001, 1e4, COMPLEMENTARY_DEF_TAU_ACC_S, "s",
                "time constant of the accelerometer tilt correction (paper mode: alpha = tau / (tau + dt))"),
-    CFG_DOUBLE(T, tau_mag_s, "tau_mag_s", 0.001, 1e4, D.tau_mag_s, "s",
+    CFG_DOUBLE(T, tau_mag_s, "tau_mag_s", 0.001, 1e4, COMPLEMENTARY_DEF_TAU_MAG_S, "s",
                "time constant of the magnetometer heading correction"),
-    CFG_DOUBLE(T, acc_lowpass_s, "acc_lowpass_s", 0, 100, D.acc_lowpass_s, "s",
+    CFG_DOUBLE(T, acc_lowpass_s, "acc_lowpass_s", 0, 100, COMPLEMENTARY_DEF_ACC_LOWPASS_S, "s",
                "paper mode: time constant of the low-pass on the accelerometer angles (0 = none)"),
-    CFG_DOUBLE(T, acc_inertial_lp_s, "acc_inertial_lp_s", 0, 100, D.acc_inertial_lp_s, "s",
+    CFG_DOUBLE(T, acc_inertial_lp_s, "acc_inertial_lp_s", 0, 100, COMPLEMENTARY_DEF_ACC_INERTIAL_LP_S, "s",
                "quaternion mode: time constant of the accelerometer low-pass in an inertial frame (external "
                "accelerations average out; 0 = raw accelerometer)"),
-    CFG_DOUBLE(T, acc_weight_lo, "acc_weight_lo", 0, 10, D.acc_weight_lo, "",
+    CFG_DOUBLE(T, acc_weight_lo, "acc_weight_lo", 0, 10, COMPLEMENTARY_DEF_ACC_WEIGHT_LO, "",
                "quaternion mode: full accelerometer weight while | |a| - g | / g is below this"),
-    CFG_DOUBLE(T, acc_weight_hi, "acc_weight_hi", 0, 10, D.acc_weight_hi, "",
+    CFG_DOUBLE(T, acc_weight_hi, "acc_weight_hi", 0, 10, COMPLEMENTARY_DEF_ACC_WEIGHT_HI, "",
                "quaternion mode: accelerometer ignored (ACCEL_REJECTED) above this | |a| - g | / g; "
                "<= acc_weight_lo disables the check"),
-    CFG_BOOL(T, bias_estimation, "bias_estimation", D.bias_estimation,
+    CFG_BOOL(T, bias_estimation, "bias_estimation", COMPLEMENTARY_DEF_BIAS_ESTIMATION,
              "quaternion mode: estimate the gyro bias (at rest and in motion)"),
-    CFG_DOUBLE(T, bias_rest_tau_s, "bias_rest_tau_s", 0.001, 1e4, D.bias_rest_tau_s, "s",
+    CFG_DOUBLE(T, bias_rest_tau_s, "bias_rest_tau_s", 0.001, 1e4, COMPLEMENTARY_DEF_BIAS_REST_TAU_S, "s",
                "at rest the bias follows the mean gyro rate with this time constant"),
-    CFG_DOUBLE(T, bias_motion_gain, "bias_motion_gain", 0, 10, D.bias_motion_gain, "1/s^2",
+    CFG_DOUBLE(T, bias_motion_gain, "bias_motion_gain", 0, 10, COMPLEMENTARY_DEF_BIAS_MOTION_GAIN, "1/s^2",
                "in motion the bias changes by this rate per rad of correction (integral gain; 0 = off)"),
-    CFG_DOUBLE(T, bias_max_deg_s, "bias_max_deg_s", 0, 100, D.bias_max_deg_s, "deg/s",
+    CFG_DOUBLE(T, bias_max_deg_s, "bias_max_deg_s", 0, 100, COMPLEMENTARY_DEF_BIAS_MAX_DEG_S, "deg/s",
                "the bias estimate is clipped to +- this per axis"),
     EST_CHECKS_FIELDS(T, checks),
-    CFG_DOUBLE(T, init_s, "init_s", 0, 1e4, D.init_s, "s",
+    CFG_DOUBLE(T, init_s, "init_s", 0, 1e4, COMPLEMENTARY_DEF_INIT_S, "s",
                "initialising phase (INITIALISING flag): correction gains start high and fall to the final ones"),
     CFG_END,
 };
-#undef D
 #undef T
 
 void complementary_init(complementary_t *c, const complementary_settings_t *s, const est_context_t *ctx)

@@ -12,30 +12,36 @@
 #define MAX_STILLS 1000
 #define MAX_GAP_US 100000 /* a turn with a longer gap in its samples cannot be integrated */
 
+/* The defaults, each once: the settings struct and the JSON table both name them (standard C allows no
+ * member of a const struct in a static initializer). */
+#define GYROSCALE_DEF_MIN_TURNS 1
+#define GYROSCALE_DEF_MAX_RESIDUAL_DEG 0.5
+#define GYROSCALE_DEF_MAX_SIGMA_PCT 0.2
+#define GYROSCALE_DEF_MAX_SCALE_ERROR_PCT 10
+#define GYROSCALE_DEF_MAG_WEIGHT 0.5
+
 const gyroscale_settings_t gyroscale_default_settings = {
-    .min_turns = 1,
-    .max_residual_deg = 0.5,
-    .max_sigma_pct = 0.2,
-    .max_scale_error_pct = 10,
-    .mag_weight = 0.5,
+    .min_turns = GYROSCALE_DEF_MIN_TURNS,
+    .max_residual_deg = GYROSCALE_DEF_MAX_RESIDUAL_DEG,
+    .max_sigma_pct = GYROSCALE_DEF_MAX_SIGMA_PCT,
+    .max_scale_error_pct = GYROSCALE_DEF_MAX_SCALE_ERROR_PCT,
+    .mag_weight = GYROSCALE_DEF_MAG_WEIGHT,
 };
 
-#define D gyroscale_default_settings
 #define T gyroscale_settings_t
 const cfg_field_t gyroscale_settings_fields[] = {
-    CFG_DOUBLE(T, min_turns, "min_turns", 0.1, 100, D.min_turns, "turns",
+    CFG_DOUBLE(T, min_turns, "min_turns", 0.1, 100, GYROSCALE_DEF_MIN_TURNS, "turns",
                "rotation needed about each axis over all turns together"),
-    CFG_DOUBLE(T, max_residual_deg, "max_residual_deg", 0.01, 90, D.max_residual_deg, "deg",
+    CFG_DOUBLE(T, max_residual_deg, "max_residual_deg", 0.01, 90, GYROSCALE_DEF_MAX_RESIDUAL_DEG, "deg",
                "largest RMS misfit of the gravity and field directions after the fit"),
-    CFG_DOUBLE(T, max_sigma_pct, "max_sigma_pct", 0.001, 100, D.max_sigma_pct, "%",
+    CFG_DOUBLE(T, max_sigma_pct, "max_sigma_pct", 0.001, 100, GYROSCALE_DEF_MAX_SIGMA_PCT, "%",
                "largest standard error of an axis's scale"),
-    CFG_DOUBLE(T, max_scale_error_pct, "max_scale_error_pct", 0.1, 50, D.max_scale_error_pct, "%",
+    CFG_DOUBLE(T, max_scale_error_pct, "max_scale_error_pct", 0.1, 50, GYROSCALE_DEF_MAX_SCALE_ERROR_PCT, "%",
                "largest scale error accepted (the MPU-9250's tolerance is 3 %)"),
-    CFG_DOUBLE(T, mag_weight, "mag_weight", 0, 10, D.mag_weight, "",
+    CFG_DOUBLE(T, mag_weight, "mag_weight", 0, 10, GYROSCALE_DEF_MAG_WEIGHT, "",
                "weight of a field direction against a gravity direction; 0 = gravity only"),
     CFG_END,
 };
-#undef D
 #undef T
 
 typedef struct {

@@ -6,61 +6,76 @@
 
 static const char *const MODES[] = {"quaternion", "paper", NULL};
 
+/* The defaults, each once: the settings struct and the JSON table both name them (standard C allows no
+ * member of a const struct in a static initializer). */
+#define KALMAN_DEF_MODE KALMAN_QUATERNION
+#define KALMAN_DEF_Q_ANGLE 2e-5
+#define KALMAN_DEF_Q_BIAS 1e-9
+#define KALMAN_DEF_R_TILT_RAD 0.1
+#define KALMAN_DEF_R_HEADING_RAD 0.3
+#define KALMAN_DEF_P0_ANGLE_RAD 0.1
+#define KALMAN_DEF_P0_BIAS_RAD_S 0.01
+#define KALMAN_DEF_ACC_INERTIAL_LP_S 2.0
+#define KALMAN_DEF_ACC_WEIGHT_LO 0.05
+#define KALMAN_DEF_ACC_WEIGHT_HI 0.25
+#define KALMAN_DEF_GATE_SIGMA 5.0
+#define KALMAN_DEF_GATE_TIMEOUT_S 2.0
+#define KALMAN_DEF_REST_BIAS_RAD_S 0.002
+#define KALMAN_DEF_INIT_S 2.0
+
 const kalman_settings_t kalman_default_settings = {
-    .mode = KALMAN_QUATERNION,
-    .q_angle = 2e-5,
-    .q_bias = 1e-9,
-    .r_tilt_rad = 0.1,
-    .r_heading_rad = 0.3,
-    .p0_angle_rad = 0.1,
-    .p0_bias_rad_s = 0.01,
-    .acc_inertial_lp_s = 2.0,
-    .acc_weight_lo = 0.05,
-    .acc_weight_hi = 0.25,
-    .gate_sigma = 5.0,
-    .gate_timeout_s = 2.0,
-    .rest_bias_rad_s = 0.002,
+    .mode = KALMAN_DEF_MODE,
+    .q_angle = KALMAN_DEF_Q_ANGLE,
+    .q_bias = KALMAN_DEF_Q_BIAS,
+    .r_tilt_rad = KALMAN_DEF_R_TILT_RAD,
+    .r_heading_rad = KALMAN_DEF_R_HEADING_RAD,
+    .p0_angle_rad = KALMAN_DEF_P0_ANGLE_RAD,
+    .p0_bias_rad_s = KALMAN_DEF_P0_BIAS_RAD_S,
+    .acc_inertial_lp_s = KALMAN_DEF_ACC_INERTIAL_LP_S,
+    .acc_weight_lo = KALMAN_DEF_ACC_WEIGHT_LO,
+    .acc_weight_hi = KALMAN_DEF_ACC_WEIGHT_HI,
+    .gate_sigma = KALMAN_DEF_GATE_SIGMA,
+    .gate_timeout_s = KALMAN_DEF_GATE_TIMEOUT_S,
+    .rest_bias_rad_s = KALMAN_DEF_REST_BIAS_RAD_S,
     .checks = EST_CHECKS_DEFAULT,
-    .init_s = 2.0,
+    .init_s = KALMAN_DEF_INIT_S,
 };
 
-#define D kalman_default_settings
 #define T kalman_settings_t
 const cfg_field_t kalman_config_fields[] = {
-    CFG_ENUM(T, mode, "mode", MODES, D.mode,
+    CFG_ENUM(T, mode, "mode", MODES, KALMAN_DEF_MODE,
              "\"quaternion\": per-axis filters on the error of a quaternion attitude (any attitude); \"paper\": "
              "per-axis filters on the Euler angles (eq. 24-32)"),
-    CFG_DOUBLE(T, q_angle, "q_angle", 0, 1, D.q_angle, "rad^2/s",
+    CFG_DOUBLE(T, q_angle, "q_angle", 0, 1, KALMAN_DEF_Q_ANGLE, "rad^2/s",
                "Q: angle process noise density (gyro white noise squared, plus model error)"),
-    CFG_DOUBLE(T, q_bias, "q_bias", 0, 1, D.q_bias, "rad^2/s^3", "Q: gyro bias random-walk density"),
-    CFG_DOUBLE(T, r_tilt_rad, "r_tilt_rad", 1e-6, 10, D.r_tilt_rad, "rad",
+    CFG_DOUBLE(T, q_bias, "q_bias", 0, 1, KALMAN_DEF_Q_BIAS, "rad^2/s^3", "Q: gyro bias random-walk density"),
+    CFG_DOUBLE(T, r_tilt_rad, "r_tilt_rad", 1e-6, 10, KALMAN_DEF_R_TILT_RAD, "rad",
                "R: 1-sigma of one accelerometer roll/pitch measurement"),
-    CFG_DOUBLE(T, r_heading_rad, "r_heading_rad", 1e-6, 10, D.r_heading_rad, "rad",
+    CFG_DOUBLE(T, r_heading_rad, "r_heading_rad", 1e-6, 10, KALMAN_DEF_R_HEADING_RAD, "rad",
                "R: 1-sigma of one magnetometer heading measurement"),
-    CFG_DOUBLE(T, p0_angle_rad, "p0_angle_rad", 1e-6, 10, D.p0_angle_rad, "rad",
+    CFG_DOUBLE(T, p0_angle_rad, "p0_angle_rad", 1e-6, 10, KALMAN_DEF_P0_ANGLE_RAD, "rad",
                "P0: initial 1-sigma of each angle (the start is from the first accel/mag sample)"),
-    CFG_DOUBLE(T, p0_bias_rad_s, "p0_bias_rad_s", 1e-9, 10, D.p0_bias_rad_s, "rad/s",
+    CFG_DOUBLE(T, p0_bias_rad_s, "p0_bias_rad_s", 1e-9, 10, KALMAN_DEF_P0_BIAS_RAD_S, "rad/s",
                "P0: initial 1-sigma of each gyro bias"),
-    CFG_DOUBLE(T, acc_inertial_lp_s, "acc_inertial_lp_s", 0, 100, D.acc_inertial_lp_s, "s",
+    CFG_DOUBLE(T, acc_inertial_lp_s, "acc_inertial_lp_s", 0, 100, KALMAN_DEF_ACC_INERTIAL_LP_S, "s",
                "quaternion mode: time constant of the accelerometer low-pass in an inertial frame (external "
                "accelerations average out; 0 = raw accelerometer)"),
-    CFG_DOUBLE(T, acc_weight_lo, "acc_weight_lo", 0, 10, D.acc_weight_lo, "",
+    CFG_DOUBLE(T, acc_weight_lo, "acc_weight_lo", 0, 10, KALMAN_DEF_ACC_WEIGHT_LO, "",
                "quaternion mode: R_tilt grows once | |a| - g | / g exceeds this"),
-    CFG_DOUBLE(T, acc_weight_hi, "acc_weight_hi", 0, 10, D.acc_weight_hi, "",
+    CFG_DOUBLE(T, acc_weight_hi, "acc_weight_hi", 0, 10, KALMAN_DEF_ACC_WEIGHT_HI, "",
                "quaternion mode: accelerometer rejected (ACCEL_REJECTED) above this | |a| - g | / g; <= "
                "acc_weight_lo disables the check"),
-    CFG_DOUBLE(T, gate_sigma, "gate_sigma", 0, 1000, D.gate_sigma, "sigma",
+    CFG_DOUBLE(T, gate_sigma, "gate_sigma", 0, 1000, KALMAN_DEF_GATE_SIGMA, "sigma",
                "quaternion mode: reject an accel or mag measurement whose normalised innovation exceeds this "
                "(0 = no gate)"),
-    CFG_DOUBLE(T, gate_timeout_s, "gate_timeout_s", 0, 1e4, D.gate_timeout_s, "s",
+    CFG_DOUBLE(T, gate_timeout_s, "gate_timeout_s", 0, 1e4, KALMAN_DEF_GATE_TIMEOUT_S, "s",
                "a gate that has rejected for this long lets the measurements through again (recovery)"),
-    CFG_DOUBLE(T, rest_bias_rad_s, "rest_bias_rad_s", 0, 1, D.rest_bias_rad_s, "rad/s",
+    CFG_DOUBLE(T, rest_bias_rad_s, "rest_bias_rad_s", 0, 1, KALMAN_DEF_REST_BIAS_RAD_S, "rad/s",
                "quaternion mode: at rest the mean gyro rate measures the bias with this 1-sigma (0 = off)"),
     EST_CHECKS_FIELDS(T, checks),
-    CFG_DOUBLE(T, init_s, "init_s", 0, 1e4, D.init_s, "s", "INITIALISING is flagged for this long after the start"),
+    CFG_DOUBLE(T, init_s, "init_s", 0, 1e4, KALMAN_DEF_INIT_S, "s", "INITIALISING is flagged for this long after the start"),
     CFG_END,
 };
-#undef D
 #undef T
 
 static void reset_axes(kalman_t *k)

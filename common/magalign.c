@@ -7,31 +7,37 @@
 #include "linalg.h"
 #include "reasons.h"
 
+/* The defaults, each once: the settings struct and the JSON table both name them (standard C allows no
+ * member of a const struct in a static initializer). */
+#define MAGALIGN_DEF_MIN_ORIENTATIONS 6
+#define MAGALIGN_DEF_MAX_ANGLE_DEG 5
+#define MAGALIGN_DEF_MAX_RESIDUAL_DEG 0.3
+#define MAGALIGN_DEF_MAX_SIGMA_DEG 0.1
+#define MAGALIGN_DEF_MAX_SPREAD_RATIO 0.5
+
 const magalign_settings_t magalign_default_settings = {
-    .min_orientations = 6,
-    .max_angle_deg = 5,
-    .max_residual_deg = 0.3,
-    .max_sigma_deg = 0.1,
-    .max_spread_ratio = 0.5,
+    .min_orientations = MAGALIGN_DEF_MIN_ORIENTATIONS,
+    .max_angle_deg = MAGALIGN_DEF_MAX_ANGLE_DEG,
+    .max_residual_deg = MAGALIGN_DEF_MAX_RESIDUAL_DEG,
+    .max_sigma_deg = MAGALIGN_DEF_MAX_SIGMA_DEG,
+    .max_spread_ratio = MAGALIGN_DEF_MAX_SPREAD_RATIO,
 };
 
-#define D magalign_default_settings
 #define T magalign_settings_t
 const cfg_field_t magalign_settings_fields[] = {
-    CFG_INT(T, min_orientations, "min_orientations", 4, 1000, D.min_orientations, "",
+    CFG_INT(T, min_orientations, "min_orientations", 4, 1000, MAGALIGN_DEF_MIN_ORIENTATIONS, "",
             "fewest still periods with a field reading the alignment is made from"),
-    CFG_DOUBLE(T, max_angle_deg, "max_angle_deg", 0.1, 45, D.max_angle_deg, "deg",
+    CFG_DOUBLE(T, max_angle_deg, "max_angle_deg", 0.1, 45, MAGALIGN_DEF_MAX_ANGLE_DEG, "deg",
                "largest misalignment accepted (more is a wrong axis map, not a tolerance)"),
-    CFG_DOUBLE(T, max_residual_deg, "max_residual_deg", 0.01, 10, D.max_residual_deg, "deg",
+    CFG_DOUBLE(T, max_residual_deg, "max_residual_deg", 0.01, 10, MAGALIGN_DEF_MAX_RESIDUAL_DEG, "deg",
                "largest RMS spread of the gravity-field angle after the alignment (more: a disturbed field)"),
-    CFG_DOUBLE(T, max_sigma_deg, "max_sigma_deg", 0.001, 10, D.max_sigma_deg, "deg",
+    CFG_DOUBLE(T, max_sigma_deg, "max_sigma_deg", 0.001, 10, MAGALIGN_DEF_MAX_SIGMA_DEG, "deg",
                "largest standard error of a rotation component"),
-    CFG_DOUBLE(T, max_spread_ratio, "max_spread_ratio", 0.01, 1, D.max_spread_ratio, "",
+    CFG_DOUBLE(T, max_spread_ratio, "max_spread_ratio", 0.01, 1, MAGALIGN_DEF_MAX_SPREAD_RATIO, "",
                "the alignment must cut the spread of the gravity-field angle to this fraction, or the magnetometer "
                "counts as aligned already (a small rotation fitted to other errors would only tilt the field)"),
     CFG_END,
 };
-#undef D
 #undef T
 
 /* RMS spread of the angle between up and the rotated field, deg; *mean_dot: the mean cosine */

@@ -23,8 +23,11 @@ const cfg_field_t motion_segment_fields[] = {
     CFG_END,
 };
 
-static const double DEF_RPY[3] = {0, 0, 30};
-static const double DEF_LEVER[3] = {0, 0, -0.05};
+/* each default once: the table points at the arrays, the struct takes their initialisers */
+#define DEF_RPY_INIT {0, 0, 30}
+#define DEF_LEVER_INIT {0, 0, -0.05}
+static const double DEF_RPY[3] = DEF_RPY_INIT;
+static const double DEF_LEVER[3] = DEF_LEVER_INIT;
 
 const cfg_field_t motion_fields[] = {
     CFG_VEC(motion_settings_t, initial_rpy_deg, "initial_rpy_deg", -360, 360, DEF_RPY, "deg",
@@ -52,8 +55,8 @@ static const motion_segment_t DEFAULT_PROFILE[] = {DEFAULT_SEGMENTS};
 #define N_DEFAULT (int)(sizeof DEFAULT_PROFILE / sizeof DEFAULT_PROFILE[0])
 
 const motion_settings_t motion_default_settings = {
-    .initial_rpy_deg = {DEF_RPY[0], DEF_RPY[1], DEF_RPY[2]},
-    .lever_arm_m = {DEF_LEVER[0], DEF_LEVER[1], DEF_LEVER[2]},
+    .initial_rpy_deg = DEF_RPY_INIT,
+    .lever_arm_m = DEF_LEVER_INIT,
     .gravity_m_s2 = 9.80665,
     .n_segments = N_DEFAULT,
     .segment = {DEFAULT_SEGMENTS},

@@ -12,29 +12,38 @@
 #define ACCEL_FS_HELP "full scale: " MPU9250_ACCEL_FS_CHOICES " (MPU-9250 ACCEL_FS_SEL)"
 #define CROSS_HELP "cross-axis terms of SF in the order xy xz yx yz zx zy (xy: share of the true y in the x reading)"
 
-static const double GYRO_BIAS[3] = {0.8, -1.2, 0.5};
-static const double GYRO_SCALE[3] = {0.5, -0.8, 1.0};
-static const double GYRO_CROSS[6] = {0.2, -0.1, 0.15, 0.3, -0.2, 0.1};
-static const double ACCEL_BIAS[3] = {25, -40, 60};
-static const double ACCEL_SCALE[3] = {0.6, -0.4, 0.9};
-static const double ACCEL_CROSS[6] = {0.1, -0.2, 0.15, 0.1, -0.1, 0.2};
-static const double MAG_HARD[3] = {18, -9, 25};
-static const double MAG_SOFT[9] = {1.04, 0.03, -0.02, 0.03, 0.97, 0.01, -0.02, 0.01, 1.01};
-static const double MAG_SCALE[3] = {0.5, -0.7, 0.3};
-static const double MAG_MISALIGN[3] = {0.5, -0.3, 1.0};
+#define GYRO_BIAS_INIT {0.8, -1.2, 0.5}
+static const double GYRO_BIAS[3] = GYRO_BIAS_INIT;
+#define GYRO_SCALE_INIT {0.5, -0.8, 1.0}
+static const double GYRO_SCALE[3] = GYRO_SCALE_INIT;
+#define GYRO_CROSS_INIT {0.2, -0.1, 0.15, 0.3, -0.2, 0.1}
+static const double GYRO_CROSS[6] = GYRO_CROSS_INIT;
+#define ACCEL_BIAS_INIT {25, -40, 60}
+static const double ACCEL_BIAS[3] = ACCEL_BIAS_INIT;
+#define ACCEL_SCALE_INIT {0.6, -0.4, 0.9}
+static const double ACCEL_SCALE[3] = ACCEL_SCALE_INIT;
+#define ACCEL_CROSS_INIT {0.1, -0.2, 0.15, 0.1, -0.1, 0.2}
+static const double ACCEL_CROSS[6] = ACCEL_CROSS_INIT;
+#define MAG_HARD_INIT {18, -9, 25}
+static const double MAG_HARD[3] = MAG_HARD_INIT;
+#define MAG_SOFT_INIT {1.04, 0.03, -0.02, 0.03, 0.97, 0.01, -0.02, 0.01, 1.01}
+static const double MAG_SOFT[9] = MAG_SOFT_INIT;
+#define MAG_SCALE_INIT {0.5, -0.7, 0.3}
+static const double MAG_SCALE[3] = MAG_SCALE_INIT;
+#define MAG_MISALIGN_INIT {0.5, -0.3, 1.0}
+static const double MAG_MISALIGN[3] = MAG_MISALIGN_INIT;
 
-/* the table defaults and sm_default_settings must agree: both come from the constants above */
-#define VEC3(a) {a[0], a[1], a[2]}
-#define VEC6(a) {a[0], a[1], a[2], a[3], a[4], a[5]}
+/* the table defaults and sm_default_settings must agree: both come from the initialisers above (the
+ * tables point at the arrays, the struct takes the initialisers: a static initializer may not read an
+ * array) */
 const sm_settings_t sm_default_settings = {
-    .gyro = {.full_scale_dps = 500, .noise_density_dps_rthz = 0.01, .bias_dps = VEC3(GYRO_BIAS),
-             .bias_walk_dps_rts = 1e-3, .scale_pct = VEC3(GYRO_SCALE), .cross_axis_pct = VEC6(GYRO_CROSS)},
-    .accel = {.full_scale_g = 4, .noise_density_ug_rthz = 300, .bias_mg = VEC3(ACCEL_BIAS),
-              .scale_pct = VEC3(ACCEL_SCALE), .cross_axis_pct = VEC6(ACCEL_CROSS)},
-    .mag = {.noise_ut = 0.4, .hard_iron_ut = VEC3(MAG_HARD),
-            .soft_iron = {MAG_SOFT[0], MAG_SOFT[1], MAG_SOFT[2], MAG_SOFT[3], MAG_SOFT[4], MAG_SOFT[5], MAG_SOFT[6],
-                          MAG_SOFT[7], MAG_SOFT[8]},
-            .scale_pct = VEC3(MAG_SCALE), .misalignment_deg = VEC3(MAG_MISALIGN)},
+    .gyro = {.full_scale_dps = 500, .noise_density_dps_rthz = 0.01, .bias_dps = GYRO_BIAS_INIT,
+             .bias_walk_dps_rts = 1e-3, .scale_pct = GYRO_SCALE_INIT, .cross_axis_pct = GYRO_CROSS_INIT},
+    .accel = {.full_scale_g = 4, .noise_density_ug_rthz = 300, .bias_mg = ACCEL_BIAS_INIT,
+              .scale_pct = ACCEL_SCALE_INIT, .cross_axis_pct = ACCEL_CROSS_INIT},
+    .mag = {.noise_ut = 0.4, .hard_iron_ut = MAG_HARD_INIT,
+            .soft_iron = MAG_SOFT_INIT,
+            .scale_pct = MAG_SCALE_INIT, .misalignment_deg = MAG_MISALIGN_INIT},
 };
 
 const cfg_field_t sm_gyro_fields[] = {

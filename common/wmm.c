@@ -24,7 +24,7 @@ static const double WGS84_A_KM = 6378.137;
 static const double WGS84_B_KM = 6356.7523142;
 static const double WMM_RE_KM = 6371.2;
 
-_Static_assert(WMM_COF_EPOCH == WMM_EPOCH_YEAR, "WMM_EPOCH_YEAR does not match the coefficient file");
+_Static_assert(WMM_COF_EPOCH_X10 == WMM_EPOCH_X10, "WMM_EPOCH_YEAR does not match the coefficient file");
 
 const char *wmm_model_name(void) { return WMM_COF_MODEL; }
 const char *wmm_model_released(void) { return WMM_COF_RELEASED; }

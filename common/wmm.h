@@ -12,7 +12,8 @@
 
 #include <stdint.h>
 
-#define WMM_EPOCH_YEAR 2025.0
+#define WMM_EPOCH_X10 20250 /* an integer, so that the build can check it against the file */
+#define WMM_EPOCH_YEAR (WMM_EPOCH_X10 / 10.0)
 #define WMM_END_YEAR 2030.0
 #define WMM_MIN_HEIGHT_M (-1000.0)   /* the model's stated validity: -1 km ... */
 #define WMM_MAX_HEIGHT_M 850000.0    /* ... to 850 km above the ellipsoid */

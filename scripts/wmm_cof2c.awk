@@ -31,7 +31,8 @@ END {
     if (done != 2) fail("expected two closing lines of 9s", "end")
     printf "/* Generated from %s by scripts/wmm_cof2c.awk: do not edit. */\n", FILENAME
     printf "#define WMM_COF_MODEL \"%s\"\n#define WMM_COF_RELEASED \"%s\"\n", model, released
-    printf "#define WMM_COF_EPOCH %s\n#define WMM_COF_NMAX %d\n#define WMM_COF_ROWS %d\n", epoch, nmax, rows
+    printf "#define WMM_COF_EPOCH %s\n#define WMM_COF_EPOCH_X10 %d\n#define WMM_COF_NMAX %d\n#define WMM_COF_ROWS %d\n",
+           epoch, epoch * 10 + 0.5, nmax, rows
     printf "static const wmm_coef_t WMM_COEFS[WMM_COF_ROWS] = {\n"
     for (i = 0; i < rows; i++) print row[i]
     printf "};\n"
