@@ -6,8 +6,9 @@
 #                 ahrslab message types on its path): reading logs from Python, scripts/get_broad.sh
 #   make          build everything into build/ (binaries in build/bin/)
 #   make test     build, then run unit, integration and replay tests
-#   make asan     AddressSanitizer/UBSan build in build-asan/ and the unit tests under it
+#   make asan     AddressSanitizer/UBSan build in build-asan/: the unit tests and the fuzz regressions under it
 #   make bench    benchmarks (accuracy and cost against peers, throughput)
+#   make fuzz     the fuzz targets (tests/fuzz/) under libFuzzer with ASan/UBSan, FUZZ_SECONDS (120) each
 #   make demo     the quick start: the simulator end to end, prints the result table
 #   make clean
 #
@@ -72,11 +73,18 @@ FAKE_LIBS := $(patsubst %,$(BUILD)/lib/lib%.so,$(FAKES))
 TOOL_SRC := $(sort $(wildcard tests/tools/*.c tests/bench/*.c))
 TOOL_BINS := $(patsubst tests/%.c,$(BUILD)/tests/%,$(TOOL_SRC))
 
-.PHONY: all deps pyenv test unit integration asan bench demo clean types java python
+# fuzz targets: tests/fuzz/fuzz_<name>.c -> BUILD/tests/fuzz/fuzz_<name>; in the normal build with a main
+# that runs them over files (the regression test), in `make fuzz` with libFuzzer's (FUZZ_MAIN empty)
+FUZZ_SRC := $(sort $(wildcard tests/fuzz/fuzz_*.c))
+FUZZ_BINS := $(patsubst tests/fuzz/%.c,$(BUILD)/tests/fuzz/%,$(FUZZ_SRC))
+FUZZ_MAIN ?= $(BUILD)/obj/tests/fuzz/replay_main.c.o
+FUZZ_LINK ?=
+
+.PHONY: all deps pyenv test unit integration asan bench demo clean types java python fuzz fuzzers fuzz-regressions
 .DELETE_ON_ERROR:
 .SECONDARY:
 
-all: $(SERVICE_BINS) $(UNIT_BINS) $(FAKE_LIBS) $(TOOL_BINS) $(TYPES_JAR) $(PY_STAMP)
+all: $(SERVICE_BINS) $(UNIT_BINS) $(FAKE_LIBS) $(TOOL_BINS) $(FUZZ_BINS) $(TYPES_JAR) $(PY_STAMP)
 
 deps:
 	@scripts/install_deps.sh $(DEB_PACKAGES)
@@ -171,6 +179,13 @@ $(TOOL_BINS): $(BUILD)/tests/%: $(BUILD)/obj/tests/%.c.o $(COMMON_LIB) $(TYPES_L
 	@echo "  LINK    $@"
 	$(Q)$(CC) $(LDFLAGS) $^ -o $@ $(LDLIBS)
 
+$(FUZZ_BINS): $(BUILD)/tests/fuzz/%: $(BUILD)/obj/tests/fuzz/%.c.o $(FUZZ_MAIN) $(COMMON_LIB) $(TYPES_LIB)
+	@mkdir -p $(@D)
+	@echo "  LINK    $@"
+	$(Q)$(CC) $(LDFLAGS) $(FUZZ_LINK) $^ -o $@ $(LDLIBS)
+
+fuzzers: $(FUZZ_BINS)
+
 define fake_rule
 $(BUILD)/lib/lib$(1).so: $(patsubst %,$(BUILD)/obj/%.o,$(sort $(wildcard tests/fakes/$(1)/*.c))) $(COMMON_LIB) $(TYPES_LIB)
 	@mkdir -p $$(@D)
@@ -190,15 +205,24 @@ test: all
 
 asan:
 	$(MAKE) BUILD=build-asan OPT=-O1 \
-		SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" unit
+		SAN="-fsanitize=address,undefined -fno-omit-frame-pointer -fno-sanitize-recover=all" unit fuzz-regressions
+
+# the fuzz targets over their seeds and the inputs kept in tests/fuzz/regressions (make asan: sanitized)
+fuzz-regressions: $(FUZZ_BINS) $(SERVICE_BINS)
+	@bash tests/fuzz/seeds.sh $(BUILD)/fuzz-seeds $(BUILD) >/dev/null
+	@for t in $(patsubst tests/fuzz/fuzz_%.c,%,$(FUZZ_SRC)); do \
+		$(BUILD)/tests/fuzz/fuzz_$$t $(BUILD)/fuzz-seeds/$$t tests/fuzz/regressions/$$t || exit 1; done
 
 bench: all
 	@tests/bench/run.sh --build $(BUILD)
+
+fuzz:
+	@tests/fuzz/run.sh
 
 demo: all
 	@AHRSLAB_BUILD=$(BUILD) scripts/demo.sh
 
 clean:
-	rm -rf build build-asan
+	rm -rf build build-asan build-fuzz
 
 -include $(shell find $(BUILD)/obj -name '*.d' 2>/dev/null)

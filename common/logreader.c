@@ -1,6 +1,7 @@
 #include "logreader.h"
 
 #include <errno.h>
+#include <stdbool.h>
 #include <fcntl.h>
 #include <stdlib.h>
 #include <string.h>
@@ -14,6 +15,7 @@
 struct logreader {
     const unsigned char *base;
     size_t size, pos;
+    bool mapped;
 };
 
 static uint64_t be(const unsigned char *p, int n)
@@ -48,8 +50,18 @@ logreader_t *logreader_open(const char *path)
         }
         madvise(m, r->size, MADV_SEQUENTIAL);
         r->base = m;
+        r->mapped = true;
     }
     close(fd);
+    return r;
+}
+
+logreader_t *logreader_mem(const void *data, size_t size)
+{
+    logreader_t *r = calloc(1, sizeof *r);
+    if (!r) return NULL;
+    r->base = data;
+    r->size = data ? size : 0;
     return r;
 }
 
@@ -61,7 +73,8 @@ int logreader_next(logreader_t *r, logreader_event_t *ev, size_t *offset)
     size_t left = r->size - r->pos;
     if (left < HEADER || be(p, 4) != SYNC) return -EBADMSG;
     uint64_t clen = be(p + 20, 4), dlen = be(p + 24, 4);
-    if (clen >= sizeof ev->channel || dlen > left - HEADER - clen) return -EBADMSG;
+    /* each length against what is left, so that neither the sum nor a difference can wrap */
+    if (clen >= sizeof ev->channel || clen > left - HEADER || dlen > left - HEADER - clen) return -EBADMSG;
     ev->eventnum = (int64_t)be(p + 4, 8);
     ev->timestamp = (int64_t)be(p + 12, 8);
     memcpy(ev->channel, p + HEADER, clen);
@@ -75,6 +88,6 @@ int logreader_next(logreader_t *r, logreader_event_t *ev, size_t *offset)
 void logreader_close(logreader_t *r)
 {
     if (!r) return;
-    if (r->size) munmap((void *)r->base, r->size);
+    if (r->mapped) munmap((void *)r->base, r->size);
     free(r);
 }

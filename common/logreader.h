@@ -20,6 +20,8 @@ typedef struct {
 
 /* Opens and maps the file. NULL with errno set (ENOENT, EACCES, ...); an empty file is fine. */
 logreader_t *logreader_open(const char *path);
+/* Reads a log held in memory (not copied: data must outlive the reader). NULL with errno ENOMEM. */
+logreader_t *logreader_mem(const void *data, size_t size);
 /* The next event: 1, 0 at the end, or -EBADMSG for a damaged event (bad sync word, a length past the
  * end of the file, a channel name of 256 bytes or more), with its byte offset in *offset. */
 int logreader_next(logreader_t *r, logreader_event_t *ev, size_t *offset);

@@ -111,26 +111,32 @@ static int parse_header(rec_csv_t *r, char *err, size_t n)
     return group_check(r, C_MOVEMENT, 1, REC_CSV_MOVEMENT, err, n);
 }
 
-rec_csv_t *rec_csv_open(const char *path, char *err, size_t errlen)
+rec_csv_t *rec_csv_stream(FILE *f, const char *name, char *err, size_t errlen)
 {
     rec_csv_t *r = calloc(1, sizeof *r);
     if (!r) {
-        fail(err, errlen, "%s: %s", path, strerror(ENOMEM));
+        fail(err, errlen, "%s: %s", name, strerror(ENOMEM));
+        fclose(f);
         return NULL;
     }
-    snprintf(r->path, sizeof r->path, "%s", path);
-    r->f = fopen(path, "r");
-    if (!r->f) {
-        fail(err, errlen, "%s: cannot open: %s", path, strerror(errno));
-        free(r);
-        return NULL;
-    }
+    snprintf(r->path, sizeof r->path, "%s", name);
+    r->f = f;
     r->prev_t = -INFINITY;
     if (parse_header(r, err, errlen) < 0) {
         rec_csv_close(r);
         return NULL;
     }
     return r;
+}
+
+rec_csv_t *rec_csv_open(const char *path, char *err, size_t errlen)
+{
+    FILE *f = fopen(path, "r");
+    if (!f) {
+        fail(err, errlen, "%s: cannot open: %s", path, strerror(errno));
+        return NULL;
+    }
+    return rec_csv_stream(f, path, err, errlen);
 }
 
 unsigned rec_csv_columns(const rec_csv_t *r) { return r->groups; }

@@ -13,6 +13,7 @@
 
 #include <stdbool.h>
 #include <stddef.h>
+#include <stdio.h>
 
 #include "rotations.h"
 
@@ -39,6 +40,9 @@ typedef struct rec_csv rec_csv_t;
 
 /* Opens the file and reads its header. The caller frees the reader with rec_csv_close. */
 rec_csv_t *rec_csv_open(const char *path, char *err, size_t errlen);
+/* The same on an open stream (owned from here on: rec_csv_close closes it, as does a failure); name is
+ * what messages call it. */
+rec_csv_t *rec_csv_stream(FILE *f, const char *name, char *err, size_t errlen);
 /* REC_CSV_* bits of the optional groups in the header. */
 unsigned rec_csv_columns(const rec_csv_t *r);
 /* Reads the next row: 1 with *row filled, 0 at the end of the file, -EINVAL for a malformed row,
