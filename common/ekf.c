@@ -57,6 +57,11 @@
     X(rest_filter_tau_s, 0, 10, 0.5, "s", "low-pass time constant of the rest detector")                     \
     X(rest_noise_density, 1e-7, 1, 7e-4, "rad/s*sqrt(s)",                                                    \
       "noise of the gyro as a direct bias measurement at rest, inflated for small motions and drift")       \
+    X(motion_sigma_init_rad, 1e-4, 3.2, 0.15, "rad",                                                       \
+      "initial 1-sigma of roll and pitch when the (re)start finds the sensor moving (one accelerometer "     \
+      "sample then holds the motion's acceleration too)")                                                   \
+    X(bias_hold_s, 0, 3600, 10.0, "s",                                                                       \
+      "after a start in motion the bias is not learned from the accelerometer until a rest, or this long") \
     X(init_s, 0, 600, 1.0, "s", "report EST_FLAG_INITIALISING for at least this long")                       \
     X(init_sigma_rad, 1e-4, 3.2, 0.05, "rad", "... and until the attitude 1-sigma is below this")
 
@@ -197,14 +202,25 @@ static quat_t estimate_q(const ekf_t *st) { return quat_mul(st->qc, st->qg); }
 
 /* Rotates the alignment about the vertical so that the magnetic heading of m_body equals the declination.
  * Returns false when the field is (nearly) vertical or zero. */
-static bool set_heading(ekf_t *st, vec3_t m_body)
+static bool align_heading(ekf_t *st, vec3_t m)
 {
-    vec3_t m = quat_rotate(estimate_q(st), m_body);
     if (sq(m.x) + sq(m.y) < 1e-12) return false;
     double err = angle_diff(st->ctx.declination_rad, atan2(m.y, m.x));
     st->qc = quat_normalize(quat_mul(quat_from_axis_angle(vec3_make(0, 0, 1), err), st->qc));
     st->heading_known = true;
     return true;
+}
+
+/* the same for a field sample in the body frame */
+static bool set_heading(ekf_t *st, vec3_t m_body) { return align_heading(st, quat_rotate(estimate_q(st), m_body)); }
+
+/* Not at rest by the rest detector's own test: a rate beyond its threshold and the bias uncertainty, or
+ * a specific force that is not gravity's. */
+static bool moving(const ekf_t *st, vec3_t rate, vec3_t accel)
+{
+    const ekf_settings_t *s = &st->s;
+    return vec3_norm(rate) > s->rest_gyro_th_rad_s + 3 * s->bias_sigma_init_rad_s ||
+           fabs(vec3_norm(accel) - EST_GRAVITY) > s->rest_accel_th_m_s2;
 }
 
 /* Attitude from one accel (and mag) sample; keeps the bias (if asked) and the magnetometer reference. */
@@ -220,8 +236,18 @@ static void start(ekf_t *st, const est_input_t *in, bool mag_ok, bool keep_bias)
     st->qc = quat_from_euler(e);
     st->heading_known = false;
     if (mag_ok) set_heading(st, in->mag);
-    P_reset(st, s->attitude_sigma_init_rad, st->heading_known ? sqrt(heading_var_init(s)) : ROT_PI, keep_bias);
     if (!keep_bias) st->bias = vec3_make(0, 0, 0);
+    /* In motion, one sample's specific force holds the motion's acceleration as well as gravity, and
+     * the tilt the accelerometer sees in the next moments is as wrong: the tilt starts wide, the
+     * accelerometer is averaged from the start (see accel_update), and the bias is not learned from it
+     * until it can be told from that acceleration (at a rest, or after bias_hold_s), else the first
+     * tilt errors become a bias that a filter sure of its tilt keeps for tens of seconds. */
+    st->motion_start = moving(st, vec3_sub(in->gyro, st->bias), in->accel);
+    st->bias_learn = !st->motion_start;
+    st->acc_mean_sum = st->acc_dir_sum = st->mag_mean_sum = vec3_make(0, 0, 0);
+    st->acc_mean_n = st->mag_mean_n = 0;
+    P_reset(st, st->motion_start ? fmax(s->motion_sigma_init_rad, s->attitude_sigma_init_rad) : s->attitude_sigma_init_rad,
+            st->heading_known ? sqrt(heading_var_init(s)) : ROT_PI, keep_bias);
     /* provisional coefficients: the first step, which knows dt, replaces them from this steady state */
     lp_coeffs(&st->acc_lp, s->accel_tau_s, 1e-3);
     lp_coeffs(&st->rest_lp, s->rest_filter_tau_s, 1e-3);
@@ -350,6 +376,7 @@ static void rest_update(ekf_t *st, vec3_t gyro, vec3_t accel, double T)
     st->rest_s = steady ? st->rest_s + T : 0;
     st->at_rest = steady && st->rest_s >= s->rest_min_s;
     if (!st->at_rest) return;
+    st->bias_learn = true; /* at rest the bias is measured directly: from now on it is known */
     /* z = gyro - b, H = [0 I] */
     double H[3 * N] = {0}, Rm[9] = {0};
     double nu[3] = {gyro.x - st->bias.x, gyro.y - st->bias.y, gyro.z - st->bias.z};
@@ -383,7 +410,7 @@ static double tilt_innovation(vec3_t f, double nu[2])
 
 /* The specific force in I (averaged over the interval T) through the low-pass; its direction, rotated
  * into NED, measures roll and pitch. */
-static void accel_update(ekf_t *st, vec3_t acc_i, double T)
+static void accel_update(ekf_t *st, vec3_t acc_i, double T, bool in_motion)
 {
     const ekf_settings_t *s = &st->s;
     double r = sq(s->accel_noise_density) / T, nu[2];
@@ -403,9 +430,27 @@ static void accel_update(ekf_t *st, vec3_t acc_i, double T)
         st->acc_recover_s = closer ? st->acc_recover_s + T : 0;
         recover = closer && st->acc_recover_s >= s->accel_recovery_s;
     }
-    if (startup || recover) {
+    if (startup && !st->motion_start && in_motion) { /* the motion began before the start-up ended */
+        st->motion_start = true;
+        st->bias_learn = st->bias_learn && st->at_rest;
+    }
+    bool averaging = st->motion_start && st->t_s < s->accel_tau_s;
+    if (averaging) {
+        /* a start in motion: the mean of the specific force in I so far, where the motion's
+         * accelerations average out; the measurement is as uncertain as their spread over the time
+         * averaged (with a correlation time of the motion of 0.25 s) */
+        st->acc_mean_sum = vec3_add(st->acc_mean_sum, acc_i);
+        if (vec3_norm(acc_i) > 0) st->acc_dir_sum = vec3_add(st->acc_dir_sum, vec3_normalize(acc_i));
+        st->acc_mean_n++;
+        acc_i = vec3_scale(st->acc_mean_sum, 1.0 / st->acc_mean_n);
+        double spread = 2 * (1 - fmin(1.0, vec3_norm(st->acc_dir_sum) / st->acc_mean_n)); /* mean sq angle */
+        r += spread * 0.5 / (st->t_s + T);
+        lp_reset3(&st->acc_lp, st->acc_lp_z, acc_i);
+        st->acc_i_lp = acc_i;
+    } else if ((startup && !st->motion_start) || recover) {
         /* at start-up the bias is not known yet, so q_g drifts and the low-pass would remember the
-         * drift for seconds; the filter follows the raw direction until then (as Fusion ramps its gain) */
+         * drift for seconds; at rest the filter follows the raw direction until then (as Fusion ramps
+         * its gain) */
         lp_reset3(&st->acc_lp, st->acc_lp_z, acc_i);
         st->acc_i_lp = acc_i;
     } else {
@@ -416,8 +461,9 @@ static void accel_update(ekf_t *st, vec3_t acc_i, double T)
     bool reject = s->accel_max_dev_m_s2 > 0 && fabs(n - EST_GRAVITY) > s->accel_max_dev_m_s2;
     static const double H[2 * N] = {0, 1, 0, 0, 0, 0, -1, 0, 0, 0, 0, 0};
     double Rm[4] = {r, 0, 0, r};
-    bool force = recover || st->acc_reject_s > s->rejection_timeout_s;
-    int ret = reject && !force ? 1 : fuse(st, 2, H, nu, Rm, 0, force ? 0 : s->accel_gate_chi2);
+    bool force = recover || averaging || st->acc_reject_s > s->rejection_timeout_s;
+    unsigned keep_bias = st->bias_learn ? 0 : 0x38u; /* no gain on the bias states 3..5 */
+    int ret = reject && !force ? 1 : fuse(st, 2, H, nu, Rm, keep_bias, force ? 0 : s->accel_gate_chi2);
     st->acc_rejected = ret != 0;
     st->acc_reject_s = ret == 1 ? st->acc_reject_s + T : 0;
     if (!st->acc_rejected) st->acc_recover_s = 0;
@@ -485,6 +531,19 @@ static void mag_update(ekf_t *st, vec3_t mag_i, double T)
         return;
     }
     mag_disturbance(st, m, T);
+    if (st->motion_start && st->t_s < s->accel_tau_s && !st->mag_disturbed) {
+        /* a start in motion: the heading follows the mean field in I, as the tilt follows the mean
+         * specific force (one sample's heading carries the first tilt's error, times tan(dip)) */
+        st->mag_mean_sum = vec3_add(st->mag_mean_sum, mag_i);
+        st->mag_mean_n++;
+        if (align_heading(st, quat_rotate(st->qc, st->mag_mean_sum))) {
+            P_propagate(st);
+            for (int i = 0; i < N; i++) st->P[2 * N + i] = st->P[i * N + 2] = 0;
+            st->P[2 * N + 2] = heading_var_init(s) / st->mag_mean_n;
+        }
+        st->mag_rejected = false;
+        return;
+    }
     double r = sq(s->mag_noise_density) / T;
     if (st->mag_disturbed) {
         if (st->mag_reject_s <= s->mag_max_reject_s) {
@@ -536,7 +595,7 @@ static void fusion_tick(ekf_t *st)
     double g = gain_from_tau(st->s.accel_tau_s, st->tick_s);
     st->rate_lp = vec3_add(st->rate_lp, vec3_scale(vec3_sub(w, st->rate_lp), g));
     rest_update(st, gyro, vec3_scale(st->sum_acc, k), st->tick_s);
-    accel_update(st, vec3_scale(st->sum_acc_i, k), st->tick_s);
+    accel_update(st, vec3_scale(st->sum_acc_i, k), st->tick_s, moving(st, w, vec3_scale(st->sum_acc, k)));
     if (st->n_mag > 0 && st->mag_since_s > 0) {
         mag_update(st, vec3_scale(st->sum_mag_i, 1.0 / st->n_mag), st->mag_since_s);
         st->mag_since_s = 0;
@@ -596,6 +655,7 @@ int ekf_update(ekf_t *st, const est_input_t *in, est_output_t *out)
     if (mag_ok) st->last_mag_utime = in->utime;
     st->utime = in->utime;
     st->t_s += dt;
+    if (!st->bias_learn && st->t_s > s->bias_hold_s) st->bias_learn = true;
     st->n_updates++;
     P_keep_spd(st);
 

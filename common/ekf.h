@@ -74,6 +74,9 @@ typedef struct {
     double rest_filter_tau_s;        /* low-pass time constant of the rest detector, s */
     double rest_noise_density;       /* the gyro at rest as a bias measurement, rad/s*sqrt(s) */
     /* start-up */
+    double motion_sigma_init_rad;    /* initial 1-sigma of roll/pitch of a (re)start in motion, rad */
+    double bias_hold_s;              /* after a start in motion, no bias learning from the accel until a
+                                      * rest or this long, s */
     double init_s;                   /* EST_FLAG_INITIALISING for at least this long, s */
     double init_sigma_rad;           /* ... and until every attitude 1-sigma is below this, rad */
 } ekf_settings_t;
@@ -112,6 +115,13 @@ typedef struct {
     vec3_t acc_i_lp;
     vec3_t rate_lp;         /* bias-corrected rate low-passed over accel_tau_s (the sustained rotation), rad/s */
     double acc_reject_s;    /* time the accel gate has been rejecting */
+    bool motion_start;      /* the (re)start found the sensor moving: accel low-pass a running mean for accel_tau_s */
+    bool bias_learn;        /* the accelerometer may correct the bias (not before a rest after a start in motion) */
+    vec3_t acc_mean_sum;    /* motion start: sum of the intervals' specific force in I, and of its directions */
+    vec3_t acc_dir_sum;
+    int acc_mean_n;
+    vec3_t mag_mean_sum;    /* motion start: sum of the field in I, the heading aligned to its mean */
+    int mag_mean_n;
     double acc_recover_s;   /* time the unfiltered accel has been much closer to the estimate than the low-pass */
     bool acc_rejected;
     /* rest detection */

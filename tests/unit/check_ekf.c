@@ -115,15 +115,19 @@ END_TEST
 
 START_TEST(bias_converges_in_motion)
 {
-    /* never at rest: a tumble, so every body axis is sometimes vertical and the bias observable */
+    /* never at rest: a tumble, so every body axis is sometimes vertical and the bias observable. It
+     * starts still for 1.2 s, too short to count as rest: a start in motion holds the bias for
+     * bias_hold_s (ekf_started_in_motion_recovers in check_estimator_sim covers that) */
     vec3_t b = vec3_make(0.6 * ROT_DEG, -0.5 * ROT_DEG, 0.4 * ROT_DEG);
     ekf_t st;
     ekf_init(&st, &ekf_default_settings, &CTX);
     quat_t q = quat_from_euler(euler_make(0.1, 0.1, 0.1));
     est_output_t o;
-    for (int k = 0; k < 200 * 300; k++) {
-        double t = k * 0.005;
-        vec3_t w = vec3_make(0.4 * sin(0.31 * t), 0.3 * cos(0.23 * t), 0.5 * sin(0.17 * t + 1));
+    const int still = 240;
+    for (int k = 0; k < still + 200 * 300; k++) {
+        double t = (k - still) * 0.005;
+        vec3_t w = k < still ? vec3_make(0, 0, 0)
+                             : vec3_make(0.4 * sin(0.31 * t), 0.3 * cos(0.23 * t), 0.5 * sin(0.17 * t + 1));
         q = quat_integrate(q, w, 0.005);
         est_input_t in = syn_sample(T0 + k * 5000, q, vec3_add(w, b), 0);
         ck_assert_int_eq(ekf_update(&st, &in, &o), 0);

@@ -4,6 +4,7 @@
  * the gyro's turn-on bias, its random walk and every noise of the MPU-9250 model. */
 #include <check.h>
 #include <math.h>
+#include <stdio.h>
 #include <string.h>
 
 #include "check_main.h"
@@ -66,6 +67,61 @@ static void run(const char *alg, double secs, double *bias_err_dps, double *rms_
     estimator_free(e);
 }
 
+/* An estimator started in the middle of the platform's motion (a log cut there, a restart while it
+ * swings), on a calibrated chain (the gyro bias removed too, as mag_calibrator apply does): the largest
+ * total error from 2 s after the start to 6 s after it, deg, and the largest bias estimate, deg/s. */
+static void start_in_motion(const char *alg, double start_s, double *max_err_deg, double *max_bias_dps)
+{
+    sim_settings_t set;
+    calibrated(&set);
+    memset(set.sensor.gyro.bias_dps, 0, sizeof set.sensor.gyro.bias_dps);
+    set.sensor.gyro.bias_walk_dps_rts = 0;
+    sim_t sim;
+    ck_assert_int_eq(sim_init(&sim, &set, 1700000000000000LL), 0);
+    vec3_t f = vec3_from_array(set.earth_field_ned_ut);
+    estimator_config_t c;
+    cfg_defaults(estimator_config_fields, &c);
+    for (int i = 0; estimator_algorithm_name(i); i++)
+        if (!strcmp(estimator_algorithm_name(i), alg)) c.algorithm = i;
+    c.declination_deg = atan2(f.y, f.x) / ROT_DEG;
+    est_context_t ctx;
+    cfg_error_t err;
+    ck_assert_int_eq(estimator_context(&c, NULL, &ctx, &err), 0);
+    estimator_t *e = estimator_new(&c, &ctx);
+    int64_t k0 = sim_samples_in(&sim, start_s), n = k0 + sim_samples_in(&sim, 6.0), k2 = k0 + sim_samples_in(&sim, 2.0);
+    sim_sample_t smp;
+    est_output_t o;
+    *max_err_deg = *max_bias_dps = 0;
+    for (int64_t k = 0; k < n; k++) {
+        sim_step(&sim, &smp);
+        if (k < k0) continue;
+        est_input_t in;
+        est_input_from_imu(&smp.imu, &in);
+        ck_assert_int_eq(estimator_update(e, &in, &o), 0);
+        if (k >= k2) *max_err_deg = fmax(*max_err_deg, quat_angle_between(o.q, smp.truth.q) / ROT_DEG);
+        *max_bias_dps = fmax(*max_bias_dps, vec3_norm(o.gyro_bias) / ROT_DEG);
+    }
+    estimator_free(e);
+}
+
+/* Before: started at 3.0 s (in the roll swing) the EKF learnt a false bias of 1.4 deg/s within 0.5 s
+ * and was 5-13 deg off for 10 s while its sigma claimed 0.05 deg; at 3.7 s 43 deg. A start in motion
+ * now averages the accelerometer and the field from the start, with a wide tilt, and learns no bias
+ * from the accelerometer before a rest. */
+START_TEST(ekf_started_in_motion_recovers)
+{
+    const double starts[] = {2.2, 3.0, 3.7, 6.3, 7.6};
+    for (int i = 0; i < 5; i++) {
+        double max_err, max_bias;
+        start_in_motion("ekf", starts[i], &max_err, &max_bias);
+        printf("ekf started at %.1f s: max error %.2f deg from 2 s after, largest bias %.3f deg/s\n", starts[i],
+               max_err, max_bias);
+        ck_assert_msg(max_err < 0.7, "started at %.1f s: %.2f deg off 2 s later", starts[i], max_err);
+        ck_assert_msg(max_bias < 0.2, "started at %.1f s: a bias of %.3f deg/s learnt", starts[i], max_bias);
+    }
+}
+END_TEST
+
 START_TEST(gyro_bias_converges_on_the_simulator)
 {
     const char *algs[] = {"complementary", "kalman", "ekf"};
@@ -85,6 +141,7 @@ static Suite *estimator_sim_suite(void)
     TCase *tc = tcase_create("sim");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, gyro_bias_converges_on_the_simulator);
+    tcase_add_test(tc, ekf_started_in_motion_recovers);
     suite_add_tcase(s, tc);
     return s;
 }
