@@ -27,14 +27,10 @@ static void calibrated(sim_settings_t *s)
     s->motion.repeat = true;
 }
 
-static void run(const char *alg, double secs, double *bias_err_dps, double *rms_err_deg)
+/* an estimator of algorithm alg with the declination of the simulator's field */
+static estimator_t *make(const char *alg, const sim_settings_t *set)
 {
-    sim_settings_t set;
-    calibrated(&set);
-    sim_t sim;
-    ck_assert_int_eq(sim_init(&sim, &set, 1700000000000000LL), 0);
-    vec3_t f = vec3_from_array(set.earth_field_ned_ut);
-
+    vec3_t f = vec3_from_array(set->earth_field_ned_ut);
     estimator_config_t c;
     cfg_defaults(estimator_config_fields, &c);
     for (int i = 0; estimator_algorithm_name(i); i++)
@@ -44,6 +40,17 @@ static void run(const char *alg, double secs, double *bias_err_dps, double *rms_
     cfg_error_t err;
     ck_assert_int_eq(estimator_context(&c, NULL, &ctx, &err), 0);
     estimator_t *e = estimator_new(&c, &ctx);
+    ck_assert_ptr_nonnull(e);
+    return e;
+}
+
+static void run(const char *alg, double secs, double *bias_err_dps, double *rms_err_deg)
+{
+    sim_settings_t set;
+    calibrated(&set);
+    sim_t sim;
+    ck_assert_int_eq(sim_init(&sim, &set, 1700000000000000LL), 0);
+    estimator_t *e = make(alg, &set);
 
     int64_t n = sim_samples_in(&sim, secs), scored = 0;
     double sq = 0;
@@ -78,16 +85,7 @@ static void start_in_motion(const char *alg, double start_s, double *max_err_deg
     set.sensor.gyro.bias_walk_dps_rts = 0;
     sim_t sim;
     ck_assert_int_eq(sim_init(&sim, &set, 1700000000000000LL), 0);
-    vec3_t f = vec3_from_array(set.earth_field_ned_ut);
-    estimator_config_t c;
-    cfg_defaults(estimator_config_fields, &c);
-    for (int i = 0; estimator_algorithm_name(i); i++)
-        if (!strcmp(estimator_algorithm_name(i), alg)) c.algorithm = i;
-    c.declination_deg = atan2(f.y, f.x) / ROT_DEG;
-    est_context_t ctx;
-    cfg_error_t err;
-    ck_assert_int_eq(estimator_context(&c, NULL, &ctx, &err), 0);
-    estimator_t *e = estimator_new(&c, &ctx);
+    estimator_t *e = make(alg, &set);
     int64_t k0 = sim_samples_in(&sim, start_s), n = k0 + sim_samples_in(&sim, 6.0), k2 = k0 + sim_samples_in(&sim, 2.0);
     sim_sample_t smp;
     est_output_t o;
