@@ -4,8 +4,8 @@
 # types on the channels. Every consumer counts them per channel on STATUS, logs them rate-limited
 # (one line, then a count every few seconds), and keeps flat memory: the resident size after 10 000 of
 # them within a few MB of the start (before: error_logger grew from 3.8 to 359 MB, bus_monitor to 183
-# MB, from the strings LCM 1.3.1 allocates for a message it then fails to decode). error_logger and the
-# estimator run under valgrind at the end: no byte lost.
+# MB, from the strings LCM 1.3.1 allocates for a message it then fails to decode). error_logger, the
+# estimator and mag_calibrator apply run under valgrind at the end: no byte lost.
 . "$(dirname "$0")/../lib/harness.sh"
 B=$H_BIN
 F=$H_BUILD/tests/tools/logforge
@@ -59,12 +59,16 @@ python3 -c 'import json,sys; m=json.load(open(sys.argv[1]))["malformed_messages"
     "$H_TMP/run/summary.json" || h_fail "summary: $(head -n 3 "$H_TMP/run/summary.json")"
 h_stop ekf; h_stop apply; h_stop bm
 
-# valgrind: error_logger and the estimator over the hostile replay, nothing lost
+# valgrind: error_logger, the estimator and mag_calibrator apply over the hostile replay, nothing lost
 h_start vel $H_VALGRIND "$B/error_logger" --run-dir "$H_TMP/vg"
 h_start vekf $H_VALGRIND "$B/estimator" --config "$C/estimators/ekf.json" --input-channel IMU_RAW
-for n in error_logger ekf; do "$B/bus_monitor" --wait-instance $n --state running,degraded --timeout 30 --quiet || h_fail "$n (valgrind) did not start"; done
+h_start vapply $H_VALGRIND "$B/mag_calibrator" --config "$C/mag_calibrator_sim.json" apply
+for n in error_logger ekf mag_calibrator; do
+    "$B/bus_monitor" --wait-instance $n --state running,degraded --timeout 30 --quiet || h_fail "$n (valgrind) did not start"
+done
 lcm-logplayer -s 5 "$H_TMP/hostile.lcm" >/dev/null 2>&1
 sleep 2
 h_stop vel 30 || h_fail "error_logger under valgrind: exit $? (99 = a leak or memory error)"
 h_stop vekf 30 || h_fail "estimator under valgrind: exit $? (99 = a leak or memory error)"
+h_stop vapply 30 || h_fail "mag_calibrator apply under valgrind: exit $? (99 = a leak or memory error)"
 h_pass
