@@ -63,7 +63,12 @@
     X(bias_hold_s, 0, 3600, 10.0, "s",                                                                       \
       "after a start in motion the bias is not learned from the accelerometer until a rest, or this long") \
     X(init_s, 0, 600, 1.0, "s", "report EST_FLAG_INITIALISING for at least this long")                       \
-    X(init_sigma_rad, 1e-4, 3.2, 0.05, "rad", "... and until the attitude 1-sigma is below this")
+    X(init_sigma_rad, 1e-4, 3.2, 0.05, "rad", "... and until the attitude 1-sigma is below this")     \
+    X(sigma_floor_tilt_rad, 0, 1, 0.0035, "rad",                                                            \
+      "rpy_sigma of roll and pitch is reported no lower than this: what the filter cannot observe (the "     \
+      "accelerometer's residual offset and misalignment after calibration, lever-arm accelerations)")      \
+    X(sigma_floor_heading_rad, 0, 1, 0.0087, "rad",                                                         \
+      "the same for yaw: the magnetometer's residual calibration and the field's local distortion")
 
 #define EKF_DEFAULT_(m, lo, hi, d, u, h) .m = (d),
 const ekf_settings_t ekf_default_settings = {EKF_DOUBLE_FIELDS(EKF_DEFAULT_)};
@@ -622,7 +627,8 @@ static vec3_t rpy_sigma(const ekf_t *st, quat_t q)
     double v[3] = {h / (cp * cp), sy * sy * a00 - 2 * sy * cy * a01 + cy * cy * a11,
                    tp * tp * h + 2 * tp * (cy * a02 + sy * a12) + a22};
     vec3_t out;
-    for (int i = 0; i < 3; i++) out.v[i] = fmin(sqrt(fmax(v[i], 0)), ROT_PI);
+    const double ft = sq(st->s.sigma_floor_tilt_rad), floor2[3] = {ft, ft, sq(st->s.sigma_floor_heading_rad)};
+    for (int i = 0; i < 3; i++) out.v[i] = fmin(sqrt(fmax(v[i], 0) + floor2[i]), ROT_PI);
     return out;
 }
 

@@ -79,6 +79,9 @@ typedef struct {
                                       * rest or this long, s */
     double init_s;                   /* EST_FLAG_INITIALISING for at least this long, s */
     double init_sigma_rad;           /* ... and until every attitude 1-sigma is below this, rad */
+    /* reported uncertainty */
+    double sigma_floor_tilt_rad;     /* rpy_sigma roll/pitch reported no lower than this (unobservable errors), rad */
+    double sigma_floor_heading_rad;  /* the same for yaw, rad */
 } ekf_settings_t;
 
 extern const ekf_settings_t ekf_default_settings;

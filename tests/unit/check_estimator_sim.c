@@ -77,7 +77,8 @@ static void run(const char *alg, double secs, double *bias_err_dps, double *rms_
 /* An estimator started in the middle of the platform's motion (a log cut there, a restart while it
  * swings), on a calibrated chain (the gyro bias removed too, as mag_calibrator apply does): the largest
  * total error from 2 s after the start to 6 s after it, deg, and the largest bias estimate, deg/s. */
-static void start_in_motion(const char *alg, double start_s, double *max_err_deg, double *max_bias_dps)
+static void start_in_motion(const char *alg, double start_s, double *max_err_deg, double *max_bias_dps,
+                            int64_t *covered, int64_t *n_cov)
 {
     sim_settings_t set;
     calibrated(&set);
@@ -97,6 +98,13 @@ static void start_in_motion(const char *alg, double start_s, double *max_err_deg
         est_input_from_imu(&smp.imu, &in);
         ck_assert_int_eq(estimator_update(e, &in, &o), 0);
         if (k >= k2) *max_err_deg = fmax(*max_err_deg, quat_angle_between(o.q, smp.truth.q) / ROT_DEG);
+        if (k >= k0 + (k2 - k0) / 2) { /* from 1 s on: is each angle's error within 3 sigma? */
+            euler_t e = quat_to_euler(o.q), tr = quat_to_euler(smp.truth.q);
+            bool in = true;
+            for (int i = 0; i < 3; i++) in = in && fabs(angle_diff(e.v[i], tr.v[i])) <= 3 * o.rpy_sigma.v[i];
+            *covered += in;
+            (*n_cov)++;
+        }
         *max_bias_dps = fmax(*max_bias_dps, vec3_norm(o.gyro_bias) / ROT_DEG);
     }
     estimator_free(e);
@@ -108,15 +116,23 @@ static void start_in_motion(const char *alg, double start_s, double *max_err_deg
  * from the accelerometer before a rest. */
 START_TEST(ekf_started_in_motion_recovers)
 {
-    const double starts[] = {2.2, 3.0, 3.7, 6.3, 7.6};
-    for (int i = 0; i < 5; i++) {
+    const double starts[] = {0, 1.0, 2.2, 3.0, 3.7, 5.0, 6.3, 7.6, 8.8, 10, 11.5, 13, 15.5, 17, 19, 20.5};
+    int64_t covered = 0, n = 0;
+    for (int i = 0; i < 16; i++) {
         double max_err, max_bias;
-        start_in_motion("ekf", starts[i], &max_err, &max_bias);
+        start_in_motion("ekf", starts[i], &max_err, &max_bias, &covered, &n);
+        if (starts[i] < 2 || (starts[i] > 4 && starts[i] < 6) || starts[i] > 8) continue; /* not in a swing */
         printf("ekf started at %.1f s: max error %.2f deg from 2 s after, largest bias %.3f deg/s\n", starts[i],
                max_err, max_bias);
         ck_assert_msg(max_err < 0.7, "started at %.1f s: %.2f deg off 2 s later", starts[i], max_err);
         ck_assert_msg(max_bias < 0.2, "started at %.1f s: a bias of %.3f deg/s learnt", starts[i], max_bias);
     }
+    /* and what it says of itself holds: from 1 s after each of 16 starts (in motion or at rest) on, the
+     * true error of every angle is within its 3 rpy_sigma (on the simulator chain of the demo it was 37 %
+     * of the time before the start in motion and the sigma floors) */
+    printf("ekf: true error within 3 sigma %.2f %% of the time (%lld samples)\n", 100.0 * (double)covered / (double)n,
+           (long long)n);
+    ck_assert_msg(covered >= 0.975 * (double)n, "error within 3 sigma only %.2f %% of the time", 100.0 * covered / n);
 }
 END_TEST
 
