@@ -2,7 +2,8 @@
 # Bad timestamps never freeze or corrupt a result (logs forged here with tests/tools/logforge):
 #  - offline (evaluate): one IMU sample an hour ahead, one an hour behind, and a clock step of the
 #    whole input and reference back by 2 s (an NTP step of the lab PC) cost the estimators the few
-#    skipped samples only: the figures stay those of the clean log, and the skips are in the summary;
+#    skipped samples only: the figures are those of the clean log without those samples, and the
+#    skips are in the summary;
 #  - a reference sample out of sequence is skipped and counted; a reference with q = 0 and an
 #    estimate with a NaN q are never scored (counted as a reference gap and as malformed);
 #  - live: the estimator process, replayed the forged log by lcm-logplayer, publishes an estimate for
@@ -16,22 +17,28 @@ cfgs=(--config "$C/complementary.json" --config "$C/kalman.json" --config "$C/ek
 "$F" "$H_TMP/clean.lcm" "$H_TMP/jumps.lcm" shift:IMU_RAW:3000:3600000000 shift:IMU_RAW:4000:-3600000000 \
     step:IMU_RAW:6000:-2000000 step:REFERENCE:6000:-2000000 step:ENCODER:600:-2000000 shift:REFERENCE:2000:3600000000 ||
     h_fail "logforge"
-for l in clean jumps; do
+# the clean log without the samples the guard skips: the two outliers, and the first four samples on
+# the new base (they only confirm it); the reference skips its outlier and four samples the same way.
+# Missing samples alone move a filter's figures (the EKF on this uncalibrated input: 0.09 deg for the
+# four at 6 s), so the forged log is compared with this one.
+"$F" "$H_TMP/clean.lcm" "$H_TMP/same.lcm" drop:IMU_RAW:3000:1 drop:IMU_RAW:4000:1 drop:IMU_RAW:6000:4 \
+    drop:REFERENCE:2000:1 drop:REFERENCE:6000:4 || h_fail "logforge drop"
+for l in same jumps; do
     "$B/evaluate" --log "$H_TMP/$l.lcm" "${cfgs[@]}" --input-channel IMU_RAW --summary "$H_TMP/$l.json" >"$H_TMP/$l.out" 2>&1 ||
         h_fail "evaluate $l: $(cat "$H_TMP/$l.out")"
 done
-python3 - "$H_TMP/clean.json" "$H_TMP/jumps.json" <<'PY' || h_fail "evaluate on the forged log: $(cat "$H_TMP/jumps.out")"
+python3 - "$H_TMP/same.json" "$H_TMP/jumps.json" <<'PY' || h_fail "evaluate on the forged log: $(cat "$H_TMP/jumps.out")"
 import json, sys
-clean, bad = (json.load(open(f)) for f in sys.argv[1:])
+same, bad = (json.load(open(f)) for f in sys.argv[1:])
 # one outlier, and the four samples that confirmed the step
 assert bad["reference_time"] == {"skipped": 5, "steps": 1}, bad["reference_time"]
 for name, a in bad["algorithms"].items():
-    c = clean["algorithms"][name]
+    c = same["algorithms"][name]
     # two outliers and the samples that confirmed the step (confirm - 1 = 4)
     assert a["time_skipped"] == 6 and a["time_steps"] == 1 and a["skipped"] == 6, (name, a)
-    assert abs(a["total"]["rmse_deg"] - c["total"]["rmse_deg"]) < 0.05, (name, a["total"], c["total"])
-    assert a["scored"] >= c["scored"] - 10, (name, a["scored"], c["scored"])
-    print("%s: total RMSE %.3f (clean %.3f), %d samples skipped for time, %d step" % (
+    assert abs(a["total"]["rmse_deg"] - c["total"]["rmse_deg"]) < 0.02, (name, a["total"], c["total"])
+    assert a["scored"] == c["scored"], (name, a["scored"], c["scored"])
+    print("%s: total RMSE %.3f (without those samples %.3f), %d samples skipped for time, %d step" % (
         name, a["total"]["rmse_deg"], c["total"]["rmse_deg"], a["time_skipped"], a["time_steps"]))
 PY
 grep -q "warning: ekf: 6 samples skipped for an out-of-sequence utime, 1 clock steps of its input" "$H_TMP/jumps.out" ||
