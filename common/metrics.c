@@ -456,8 +456,9 @@ static void write_rows(FILE *f, const char *source, const char *reference, const
         metrics_counts_t c = metrics_counts(rows[r].m);
         fprintf(f, "%s\n  ", r ? "," : "");
         cfg_json_string(f, rows[r].name);
-        fprintf(f, ": {\"samples\": %lld, \"skipped\": %lld, \"scored\": %lld, \"unpaired\": %lld",
-                (long long)rows[r].samples, (long long)rows[r].skipped, (long long)c.scored, (long long)c.unpaired);
+        fprintf(f, ": {\"samples\": %lld, \"missing\": %lld, \"skipped\": %lld, \"scored\": %lld, \"unpaired\": %lld",
+                (long long)rows[r].samples, (long long)rows[r].missing, (long long)rows[r].skipped, (long long)c.scored,
+                (long long)c.unpaired);
         fprintf(f, ", \"malformed\": %lld, \"time_skipped\": %lld, \"time_steps\": %lld, \"reference_gaps\": %lld,\n    ",
                 (long long)c.malformed, (long long)rows[r].time_skipped, (long long)rows[r].time_steps,
                 (long long)c.ref_gaps);
@@ -510,6 +511,10 @@ static void print_warnings(FILE *f, const metrics_row_t *rows, int n)
 {
     for (int r = 0; r < n; r++) {
         metrics_counts_t c = metrics_counts(rows[r].m);
+        if (rows[r].missing)
+            fprintf(f, "warning: %s: %lld estimates missing (gaps in their seq: lost on the bus or by the recorder); "
+                       "the figures are over the %lld received\n",
+                    rows[r].name, (long long)rows[r].missing, (long long)rows[r].samples);
         if (c.malformed)
             fprintf(f, "warning: %s: %lld estimates with a NaN or non-unit quaternion were not scored\n", rows[r].name,
                     (long long)c.malformed);

@@ -118,7 +118,9 @@ double metrics_heading_offset(const metrics_t *m);
 typedef struct {
     const char *name;
     const metrics_t *m;
-    int64_t samples;              /* estimates produced */
+    int64_t samples;              /* estimates produced (evaluate) or received (error_logger) */
+    int64_t missing;              /* estimates that never arrived: gaps in their seq (lost on the bus or
+                                   * by the recorder); 0 where the estimator runs in process */
     int64_t skipped;              /* input samples the estimator skipped */
     double compute_ns_per_sample; /* NaN = not measured */
     int64_t time_skipped;         /* of the skipped, those with an out-of-sequence utime */

@@ -30,6 +30,7 @@ struct alg {
     metrics_t *m[2][2];  /* [KIND_*][OFF_*]; NULL where not scored (any more) */
     slot_t slot[2][2];   /* callback contexts */
     int64_t samples, no_mag, skipped, rows;
+    int64_t last_seq, missing; /* seq gaps: estimates that were published but never arrived */
     tguard_t time;       /* the estimates' own times: a forged or glitched utime is not scored */
     int64_t time_skipped, time_steps;
     int decided_off;     /* -1 while the auto offset is open */
@@ -132,6 +133,7 @@ static alg_t *alg_new(scoreboard_t *sb, const char *channel, const char *algorit
     if (!a) return NULL;
     a->sb = sb;
     tguard_init(&a->time, &tguard_default_settings);
+    a->last_seq = -1;
     a->decided_off = sb->s.heading_offset == SCOREBOARD_OFFSET_AUTO ? -1 : OFF_SET;
     snprintf(a->channel, sizeof a->channel, "%s", channel);
     snprintf(a->name, sizeof a->name, "%s", algorithm && algorithm[0] ? algorithm : channel);
@@ -182,6 +184,11 @@ int scoreboard_add_estimate(scoreboard_t *sb, const char *channel, const ahrslab
     alg_t *a = find_alg(sb, channel, msg->algorithm, &err);
     if (!a) return err;
     a->samples++;
+    /* a seq that goes back is a restarted publisher, and a jump beyond any run's length a forged or
+     * corrupt seq: neither is a count of lost messages */
+    if (a->last_seq >= 0 && msg->seq > a->last_seq + 1 && msg->seq - a->last_seq < SCOREBOARD_MAX_SEQ_GAP)
+        a->missing += msg->seq - a->last_seq - 1;
+    if (msg->seq >= 0) a->last_seq = msg->seq;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_NO_MAG) a->no_mag++;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_INPUT_SKIPPED) a->skipped++;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_TIME_STEP) a->time_steps++;
@@ -269,6 +276,7 @@ metrics_row_t scoreboard_row(const scoreboard_t *sb, int i)
     return (metrics_row_t){.name = a->name,
                            .m = a->m[active_kind(sb)][active_off(a)],
                            .samples = a->samples,
+                           .missing = a->missing,
                            .skipped = a->skipped,
                            .compute_ns_per_sample = NAN,
                            .time_skipped = a->time_skipped,

@@ -13,7 +13,8 @@
  * its first estimates pair with references that came before them.
  * Estimates and references pass the time checks first: an estimate whose utime is out of sequence
  * (or flagged TIME_SKIPPED) is not scored, and the reference streams go through refcheck (time,
- * and the encoders' integrity: unverified samples are scored apart).
+ * and the encoders' integrity: unverified samples are scored apart). Gaps in an algorithm's seq are
+ * counted as missing estimates (lost before they arrived), so that figures over a part are said to be.
  * Every scored sample goes to a row callback (the per-sample CSV); the running figures fill
  * attitude_error_t messages and the summary rows.
  * Memory: constant per algorithm (metrics), except that an estimated offset keeps 12 bytes per scored
@@ -35,6 +36,7 @@
 enum { SCOREBOARD_REF_AUTO, SCOREBOARD_REF_FULL, SCOREBOARD_REF_ENCODER };
 #define SCOREBOARD_OFFSET_AUTO (-1)
 #define SCOREBOARD_DECIDE_SAMPLES 600000
+#define SCOREBOARD_MAX_SEQ_GAP 1000000000LL /* a seq jump this large is not counted as lost estimates */
 
 typedef struct {
     int reference;             /* SCOREBOARD_REF_*; default auto */

@@ -4,6 +4,9 @@
 # lacks at most about a second of them. The other stops on SIGTERM with nothing lost (every scored
 # sample in the CSV, the summary and the table written). The recorded log replayed into a third
 # error_logger gives exactly evaluate --score's summary. scripts/plot_run.sh draws its plots.
+# the receive buffer launch.sh gives every process: the kernel's default (about 200 kB, 25 ms of this
+# bus) overflowed while a replaying logger stalled on a loaded machine
+export LCM_DEFAULT_URL="udpm://239.255.76.67:7667?ttl=0&recv_buf_size=2097152"
 . "$(dirname "$0")/../lib/harness.sh"
 check() { python3 "$H_ROOT/tests/integration/error_logger_check.py" "$@"; }
 
@@ -74,6 +77,10 @@ lcm-logplayer -s 2 "$H_TMP/live.lcm" >"$H_TMP/player.out" 2>&1 || h_fail "lcm-lo
 sleep 0.5
 h_stop replay || h_fail "replay error_logger exit status"
 "$H_BIN/evaluate" --log "$H_TMP/live.lcm" --score --summary "$H_TMP/evaluate.json" --quiet || h_fail "evaluate --score"
+for a in $algs; do
+    lost=$(check get "$H_TMP/replay/summary.json" "$a" missing) || h_fail "no missing count: $(cat "$H_TMP/replay/summary.json")"
+    h_assert "$lost" -eq 0 "$a: estimates lost on the bus during the replay"
+done
 check same "$H_TMP/replay/summary.json" "$H_TMP/evaluate.json" || h_fail "replayed summary differs from evaluate --score"
 
 # plots: a PNG per axis and per error, of the fixed size

@@ -35,7 +35,7 @@ h_expect_re 1 "cannot open the LCM log" "$V" --log "$H_TMP/none.lcm" --score --s
 head -c -50 "$H_TMP/sim.lcm" >"$H_TMP/cut.lcm"
 h_expect_re 0 "cut.lcm: damaged event at byte [0-9]*: the rest of the log is ignored" "$V" --log "$H_TMP/cut.lcm" \
     --config "$H_ROOT/config/estimators/tilt.json" --input-channel IMU_RAW --summary "$H_TMP/cut.json"
-grep -q '"tilt": {"samples": 20000, "skipped": 0, "scored": 19999, "unpaired": 1' "$H_TMP/cut.json" || h_fail "cut log summary: $(head -c 300 "$H_TMP/cut.json")"
+grep -q '"tilt": {"samples": 20000, "missing": 0, "skipped": 0, "scored": 19999, "unpaired": 1' "$H_TMP/cut.json" || h_fail "cut log summary: $(head -c 300 "$H_TMP/cut.json")"
 
 # 9D and 6D side by side: the 6D one is scored after removing its constant heading offset
 sed -e 's/"use_mag": true/"use_mag": false/; s/"name": "kalman"/"name": "kalman_6d"/' \

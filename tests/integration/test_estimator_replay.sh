@@ -51,6 +51,6 @@ done
 
 # the offline summary scores every algorithm against the simulator's REFERENCE
 for a in $algs; do
-    grep -q "\"$a\": {\"samples\": 6000, \"skipped\": 0" "$H_TMP/offline.json" || h_fail "summary: $(cat "$H_TMP/offline.json")"
+    grep -q "\"$a\": {\"samples\": 6000, \"missing\": 0, \"skipped\": 0" "$H_TMP/offline.json" || h_fail "summary: $(cat "$H_TMP/offline.json")"
 done
 h_pass

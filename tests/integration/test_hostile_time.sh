@@ -5,7 +5,8 @@
 #    skipped samples only: the figures are those of the clean log without those samples, and the
 #    skips are in the summary;
 #  - a reference sample out of sequence is skipped and counted; a reference with q = 0 and an
-#    estimate with a NaN q are never scored (counted as a reference gap and as malformed);
+#    estimate with a NaN q are never scored (counted as a reference gap and as malformed); estimates
+#    missing from a log are counted from the gaps in their seq;
 #  - live: the estimator process, replayed the forged log by lcm-logplayer, publishes an estimate for
 #    every sample, goes DEGRADED while it skips and RUNNING again with the counts.
 . "$(dirname "$0")/../lib/harness.sh"
@@ -47,7 +48,8 @@ grep -q "warning: ekf: 6 samples skipped for an out-of-sequence utime, 1 clock s
 # invalid quaternions: a zero reference, and (scored from the log) a NaN estimate
 "$B/evaluate" --log "$H_TMP/clean.lcm" --config "$C/ekf.json" --input-channel IMU_RAW --output "$H_TMP/est.lcm" \
     --summary "$H_TMP/est.json" --quiet || h_fail "evaluate --output"
-"$F" "$H_TMP/est.lcm" "$H_TMP/badq.lcm" setq:ATTITUDE_EKF:100:nan,0,0,0 setq:ATTITUDE_EKF:101:0.5,0,0,0 || h_fail "logforge est"
+"$F" "$H_TMP/est.lcm" "$H_TMP/badq.lcm" setq:ATTITUDE_EKF:100:nan,0,0,0 setq:ATTITUDE_EKF:101:0.5,0,0,0 \
+    drop:ATTITUDE_EKF:300:7 || h_fail "logforge est"
 "$F" "$H_TMP/clean.lcm" "$H_TMP/zeroref.lcm" setq:REFERENCE:5000:0,0,0,0 || h_fail "logforge ref"
 "$B/evaluate" --log "$H_TMP/zeroref.lcm" --config "$C/ekf.json" --input-channel IMU_RAW --summary "$H_TMP/zr.json" \
     >"$H_TMP/zr.out" || h_fail "evaluate zeroref"
@@ -59,7 +61,9 @@ python3 -c 'import json,sys; a=json.load(open(sys.argv[1]))["algorithms"]["ekf"]
 "$B/evaluate" --log "$H_TMP/scored.lcm" --score --summary "$H_TMP/score.json" >"$H_TMP/score.out" || h_fail "evaluate --score"
 grep -q "warning: ekf: 2 estimates with a NaN or non-unit quaternion were not scored" "$H_TMP/score.out" ||
     h_fail "malformed estimates: $(cat "$H_TMP/score.out")"
-python3 -c 'import json,sys; a=json.load(open(sys.argv[1]))["algorithms"]["ekf"]; assert a["malformed"] == 2 and a["total"]["max_abs_deg"] < 20, a' \
+grep -q "warning: ekf: 7 estimates missing (gaps in their seq: lost on the bus or by the recorder)" "$H_TMP/score.out" ||
+    h_fail "missing estimates: $(cat "$H_TMP/score.out")"
+python3 -c 'import json,sys; a=json.load(open(sys.argv[1]))["algorithms"]["ekf"]; assert a["malformed"] == 2 and a["missing"] == 7 and a["total"]["max_abs_deg"] < 20, a' \
     "$H_TMP/score.json" || h_fail "malformed estimates were scored: $(cat "$H_TMP/score.json")"
 
 # live: the forged log through the estimator process

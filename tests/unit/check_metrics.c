@@ -296,13 +296,14 @@ START_TEST(summary_json)
     metrics_add_estimate(b, 0, eul(0, 0, 0));
     metrics_flush(a);
     metrics_flush(b);
-    metrics_row_t rows[2] = {{.name = "ekf \"x\"", .m = a, .samples = 10, .skipped = 1, .compute_ns_per_sample = 250.0},
+    metrics_row_t rows[2] = {{.name = "ekf \"x\"", .m = a, .samples = 10, .missing = 3, .skipped = 1,
+                              .compute_ns_per_sample = 250.0},
                              {.name = "cf", .m = b, .samples = 5, .compute_ns_per_sample = NAN}};
     ck_assert_int_eq(metrics_write_summary(path, "run.lcm", "reference", rows, 2, NULL, 0), 0);
     char *text = cfg_read_file(path, 1 << 20, NULL);
     ck_assert_ptr_nonnull(text);
     ck_assert_msg(strstr(text, "\"source\": \"run.lcm\", \"reference\": \"reference\""), "%s", text);
-    ck_assert_msg(strstr(text, "\"ekf \\\"x\\\"\": {\"samples\": 10, \"skipped\": 1"), "%s", text);
+    ck_assert_msg(strstr(text, "\"ekf \\\"x\\\"\": {\"samples\": 10, \"missing\": 3, \"skipped\": 1"), "%s", text);
     ck_assert_msg(strstr(text, "\"yaw\": {\"rmse_deg\": 2.000000"), "%s", text);
     ck_assert_msg(strstr(text, "\"compute_ns_per_sample\": 250.0"), "%s", text);
     /* cf has only a roll reference: no other axes, no BROAD errors, no cost */

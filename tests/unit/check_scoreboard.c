@@ -1,6 +1,6 @@
 /* scoreboard on hand-made message sequences: algorithms per channel, the reference choice (auto:
  * encoders until REFERENCE appears), evaluate's heading-offset rule, a late algorithm pairing with
- * earlier references, ATTITUDE_ERROR contents, the CSV row format and the limits. */
+ * earlier references, missing estimates, ATTITUDE_ERROR contents, the CSV row format and the limits. */
 #include <check.h>
 #include <errno.h>
 #include <math.h>
@@ -78,6 +78,23 @@ START_TEST(one_algorithm_per_channel)
     ck_assert_int_eq(rows_of[0], 50);
     ck_assert_int_eq(bad_index, 0);
     ck_assert_str_eq(scoreboard_reference_name(sb), "reference");
+    scoreboard_free(sb);
+}
+END_TEST
+
+/* Estimates lost before they arrived are counted from the gaps in their seq; a seq that goes back (a
+ * restarted estimator) or jumps absurdly far (forged) is not a loss. */
+START_TEST(missing_estimates_counted)
+{
+    scoreboard_t *sb = make(SCOREBOARD_REF_FULL, METRICS_OFFSET_NONE);
+    const int64_t seqs[] = {5, 6, 9, 10, 11, 0, 1, 4, 4 + SCOREBOARD_MAX_SEQ_GAP, 5 + SCOREBOARD_MAX_SEQ_GAP};
+    for (int k = 0; k < 10; k++) {
+        ahrslab_attitude_t a = att("ekf", (k + 1) * 10000, 0, 0, 0, 0);
+        a.seq = seqs[k];
+        ck_assert_int_eq(scoreboard_add_estimate(sb, "ATTITUDE_EKF", &a), 0);
+    }
+    ck_assert_int_eq(scoreboard_row(sb, 0).samples, 10);
+    ck_assert_int_eq(scoreboard_row(sb, 0).missing, 2 + 2); /* 7, 8 and 2, 3 */
     scoreboard_free(sb);
 }
 END_TEST
@@ -261,6 +278,7 @@ static Suite *scoreboard_suite(void)
     TCase *tc = tcase_create("core");
     tcase_set_timeout(tc, 60);
     tcase_add_test(tc, one_algorithm_per_channel);
+    tcase_add_test(tc, missing_estimates_counted);
     tcase_add_test(tc, auto_reference_prefers_full);
     tcase_add_test(tc, heading_offset_as_evaluate);
     tcase_add_test(tc, offset_decided_after_many_samples);
