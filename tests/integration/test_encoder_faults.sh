@@ -54,8 +54,10 @@ grep -q "lost 20\b" <<<"$st" || h_fail "STATUS detail does not show the lost edg
 grep -q "dropped 20 " <<<"$st" || h_fail "STATUS dropped does not count the lost edges: $st"
 grep -q "warning: [0-9]* edges lost ([0-9]* in all): the angle is off" "$(h_log enc1)" || h_fail "no warning about lost edges"
 
-# the chip disappears for 1.5 s during a pause: DEGRADED naming the line, then RUNNING again
-export FAKE_ENC_RESULT=$H_TMP/truth2 FAKE_ENC_SCRIPT="counts:+100@1000 wait:0.5 fail:1.5 counts:+100@1000 wait:0.5"
+# the chip disappears for 1.5 s during a pause: DEGRADED naming the line, then RUNNING again. The
+# motion resumes 0.5 s after the chip is back, when the reader (reopening every 0.2 s) holds the lines
+# again: edges before that are lost to any reader, and a CI run once lost 4 of them in that race.
+export FAKE_ENC_RESULT=$H_TMP/truth2 FAKE_ENC_SCRIPT="counts:+100@1000 wait:0.5 fail:1.5 wait:0.5 counts:+100@1000 wait:0.5"
 enc_config "$H_TMP/r.json" '"retry_s": 0.2'
 h_start mon "$H_BIN/bus_monitor" --duration 6 --print-status --quiet
 enc_dump dump2 6
