@@ -22,10 +22,12 @@ static bool time_ok(refcheck_t *r, tguard_t *g, int64_t utime, int64_t seq, bool
     return t != TGUARD_SKIP;
 }
 
-bool refcheck_full(refcheck_t *r, int64_t utime, int64_t seq)
+bool refcheck_full(refcheck_t *r, int64_t *utime, int64_t seq)
 {
     bool step;
-    return time_ok(r, &r->full, utime, seq, &step);
+    if (!time_ok(r, &r->full, *utime, seq, &step)) return false;
+    *utime = tguard_map(&r->full, *utime);
+    return true;
 }
 
 static void event(refcheck_t *r, refcheck_axis_t *a, int cause, int64_t utime)
@@ -36,12 +38,17 @@ static void event(refcheck_t *r, refcheck_axis_t *a, int cause, int64_t utime)
     a->unverified = true;
 }
 
-bool refcheck_encoder(refcheck_t *r, int axis, int64_t utime, int64_t seq, int64_t lost_edges, int flags,
+bool refcheck_encoder(refcheck_t *r, int axis, int64_t *utime_io, int64_t seq, int64_t lost_edges, int flags,
                       bool *unverified)
 {
     refcheck_axis_t *a = &r->axis[axis];
+    int64_t utime = *utime_io;
     bool restarted = a->have && seq >= 0 && seq < a->seq; /* the source counts from 0 again */
-    if (restarted) tguard_init(&a->time, &TIME);
+    if (restarted) { /* a new stream on the same clock: the steps of that clock so far still apply */
+        int64_t offset = a->time.offset_us;
+        tguard_init(&a->time, &TIME);
+        a->time.offset_us = offset;
+    }
     bool step;
     if (!time_ok(r, &a->time, utime, seq, &step)) {
         *unverified = a->unverified;
@@ -61,5 +68,6 @@ bool refcheck_encoder(refcheck_t *r, int axis, int64_t utime, int64_t seq, int64
     a->lost_edges = lost_edges;
     a->utime = utime;
     *unverified = a->unverified;
+    *utime_io = tguard_map(&a->time, utime);
     return true;
 }

@@ -54,11 +54,12 @@ typedef struct {
 } refcheck_t;
 
 void refcheck_init(refcheck_t *r);
-/* A full reference at utime (seq < 0: unknown). false: skip it (its time is out of sequence). */
-bool refcheck_full(refcheck_t *r, int64_t utime, int64_t seq);
-/* An encoder reading of axis 0..2 with its cumulative lost edges and REFCHECK_* flags. false: skip it.
- * *unverified: an integrity event on this axis since the last index zero. */
-bool refcheck_encoder(refcheck_t *r, int axis, int64_t utime, int64_t seq, int64_t lost_edges, int flags,
+/* A full reference at *utime (seq < 0: unknown). false: skip it (its time is out of sequence); true:
+ * *utime is now on the stream's base without clock steps (tguard_map), the time to pair it at. */
+bool refcheck_full(refcheck_t *r, int64_t *utime, int64_t seq);
+/* An encoder reading of axis 0..2 with its cumulative lost edges and REFCHECK_* flags; *utime as for
+ * refcheck_full. false: skip it. *unverified: an integrity event on this axis since the last index zero. */
+bool refcheck_encoder(refcheck_t *r, int axis, int64_t *utime, int64_t seq, int64_t lost_edges, int flags,
                       bool *unverified);
 
 #endif

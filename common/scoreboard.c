@@ -191,9 +191,9 @@ int scoreboard_add_estimate(scoreboard_t *sb, const char *channel, const ahrslab
     if (msg->seq >= 0) a->last_seq = msg->seq;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_NO_MAG) a->no_mag++;
     if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_INPUT_SKIPPED) a->skipped++;
-    if (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_TIME_STEP) a->time_steps++;
     int tg = tguard_check(&a->time, msg->utime, msg->seq);
-    if (tg == TGUARD_STEP) a->time_steps++;
+    /* the estimator's own guard flags the step of its input that this guard sees in its output */
+    if (tg == TGUARD_STEP || (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_TIME_STEP)) a->time_steps++;
     if (tg == TGUARD_SKIP || (msg->flags & AHRSLAB_ATTITUDE_T_FLAG_TIME_SKIPPED)) { /* its utime is not its time */
         a->time_skipped++;
         return 0;
@@ -203,10 +203,11 @@ int scoreboard_add_estimate(scoreboard_t *sb, const char *channel, const ahrslab
         for (int k = 0; k < 2; k++) drop_metrics(a, k, 1 - a->decided_off);
     }
     quat_t q = quat_from_array(msg->q);
+    int64_t t = tguard_map(&a->time, msg->utime);
     int ret = 0;
     for (int k = 0; k < 2; k++)
         for (int o = 0; o < 2; o++)
-            if (a->m[k][o] && metrics_add_estimate(a->m[k][o], msg->utime, q) < 0) ret = -ENOMEM;
+            if (a->m[k][o] && metrics_add_estimate(a->m[k][o], t, q) < 0) ret = -ENOMEM;
     return ret;
 }
 
@@ -223,12 +224,13 @@ static void add_ref(scoreboard_t *sb, int kind, const metrics_ref_t *r)
 int scoreboard_add_reference(scoreboard_t *sb, const ahrslab_attitude_t *msg)
 {
     if (sb->s.reference == SCOREBOARD_REF_ENCODER) return 0;
-    if (!refcheck_full(&sb->rc, msg->utime, msg->seq)) return 0;
+    int64_t t = msg->utime;
+    if (!refcheck_full(&sb->rc, &t, msg->seq)) return 0;
     if (!sb->seen_full && sb->s.reference == SCOREBOARD_REF_AUTO) /* the full reference wins from now on */
         for (int i = 0; i < sb->n; i++)
             for (int o = 0; o < 2; o++) drop_metrics(sb->algs[i], KIND_ENCODER, o);
     sb->seen_full = true;
-    metrics_ref_t r = {.utime = msg->utime,
+    metrics_ref_t r = {.utime = t,
                        .full = true,
                        .q = quat_from_array(msg->q),
                        .scored = !(msg->flags & AHRSLAB_ATTITUDE_T_FLAG_NOT_SCORED)};
@@ -241,11 +243,12 @@ int scoreboard_add_encoder(scoreboard_t *sb, const ahrslab_encoder_t *msg)
     if (msg->axis < 0 || msg->axis > 2) return -EINVAL;
     if (active_kind(sb) != KIND_ENCODER) return 0;
     bool unverified;
-    if (!refcheck_encoder(&sb->rc, msg->axis, msg->utime, msg->seq, msg->lost_edges, scoreboard_encoder_flags(msg->flags),
+    int64_t t = msg->utime;
+    if (!refcheck_encoder(&sb->rc, msg->axis, &t, msg->seq, msg->lost_edges, scoreboard_encoder_flags(msg->flags),
                           &unverified))
         return 0;
     sb->seen_encoder = true;
-    metrics_ref_t r = {.utime = msg->utime, .scored = true};
+    metrics_ref_t r = {.utime = t, .scored = true};
     r.unverified[msg->axis] = unverified;
     r.angle[msg->axis] = msg->angle_rad;
     r.axis_valid[msg->axis] = true;

@@ -13,7 +13,8 @@
  * its first estimates pair with references that came before them.
  * Estimates and references pass the time checks first: an estimate whose utime is out of sequence
  * (or flagged TIME_SKIPPED) is not scored, and the reference streams go through refcheck (time,
- * and the encoders' integrity: unverified samples are scored apart). Gaps in an algorithm's seq are
+ * and the encoders' integrity: unverified samples are scored apart), and each stream is paired on its
+ * time without clock steps (tguard_map), so that a step cannot pair moments seconds apart. Gaps in an algorithm's seq are
  * counted as missing estimates (lost before they arrived), so that figures over a part are said to be.
  * Every scored sample goes to a row callback (the per-sample CSV); the running figures fill
  * attitude_error_t messages and the summary rows.

@@ -64,6 +64,9 @@ void tguard_init(tguard_t *g, const tguard_settings_t *s);
 int tguard_check(tguard_t *g, int64_t utime, int64_t seq);
 /* The utime of the last accepted sample on the time base without steps (strictly increasing). */
 static inline int64_t tguard_internal(const tguard_t *g) { return g->last_internal; }
+/* An accepted sample's utime (a late arrival's too) on that base: what pairs two streams by time, so
+ * that a step of one clock, or of both, cannot pair samples of different moments. */
+static inline int64_t tguard_map(const tguard_t *g, int64_t utime) { return utime + g->offset_us; }
 /* True while samples are being skipped (candidates pending): the stream's time is in doubt. */
 static inline bool tguard_doubtful(const tguard_t *g) { return g->ncand > 0; }
 

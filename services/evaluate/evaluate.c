@@ -39,6 +39,7 @@ typedef struct {
     metrics_t *m;
     int chan;                    /* index into the input channel list */
     est_output_t *out;           /* outputs of the chunk, by sample index of its channel */
+    int64_t *t;                  /* ... and their times on the input's base without clock steps */
     int64_t samples, cpu_ns;
     char name[64];
 } inst_t;
@@ -56,6 +57,7 @@ typedef struct {
     int chan;                    /* imu: the channel */
     int sample;                  /* imu: sample index in the channel's chunk arrays */
     int64_t utime;
+    int64_t timestamp;           /* imu: the log's event timestamp (--output writes its estimate at it) */
 } event_t;
 
 static struct {
@@ -189,7 +191,8 @@ static void load_config(const char *path)
     snprintf(it->name, sizeof it->name, "%s", estimator_name(it->est));
     it->chan = channel_index(E.input_override ? E.input_override : estimator_input_channel(it->est));
     it->out = malloc(CHUNK * sizeof *it->out);
-    if (!it->out) exit(1);
+    it->t = malloc(CHUNK * sizeof *it->t);
+    if (!it->out || !it->t) exit(1);
     it->m = new_metrics(offset_mode(!it->cfg.use_mag));
     E.ninst++;
 }
@@ -199,11 +202,13 @@ static void add_ref(const metrics_ref_t *r)
     for (int i = 0; i < E.ninst; i++) metrics_add_reference(E.inst[i].m, r);
 }
 
-static void write_estimate(const inst_t *it, int64_t utime, int64_t seq, const est_output_t *o, int64_t cpu_ns)
+/* at the event timestamp of its input, as a recording of the live estimator has it (the utime may be a
+ * glitched or stepped one) */
+static void write_estimate(const inst_t *it, const event_t *ev, int64_t seq, const est_output_t *o, int64_t cpu_ns)
 {
     ahrslab_attitude_t msg;
-    est_output_to_attitude(o, utime, seq, it->name, cpu_ns, &msg);
-    int ret = LCMLOG_WRITE(E.out_log, ahrslab_attitude_t, estimator_output_channel(it->est), utime, &msg);
+    est_output_to_attitude(o, ev->utime, seq, it->name, cpu_ns, &msg);
+    int ret = LCMLOG_WRITE(E.out_log, ahrslab_attitude_t, estimator_output_channel(it->est), ev->timestamp, &msg);
     if (ret < 0) {
         log_error("%s: cannot write: %s", E.output, strerror(-ret));
         exit(1);
@@ -217,7 +222,10 @@ static void process_chunk(void)
         inst_t *it = &E.inst[i];
         const chan_t *c = &E.chans[it->chan];
         int64_t t0 = timebase_cpu_ns();
-        for (int k = 0; k < c->n; k++) estimator_update(it->est, &c->in[k], &it->out[k]);
+        for (int k = 0; k < c->n; k++) {
+            estimator_update(it->est, &c->in[k], &it->out[k]);
+            it->t[k] = tguard_internal(estimator_time(it->est));
+        }
         it->cpu_ns += timebase_cpu_ns() - t0;
         it->samples += c->n;
     }
@@ -231,9 +239,9 @@ static void process_chunk(void)
                 inst_t *it = &E.inst[i];
                 if (it->chan != ev->chan) continue;
                 const est_output_t *o = &it->out[ev->sample];
-                if (!(o->flags & EST_FLAG_TIME_SKIPPED)) metrics_add_estimate(it->m, ev->utime, o->q);
+                if (!(o->flags & EST_FLAG_TIME_SKIPPED)) metrics_add_estimate(it->m, it->t[ev->sample], o->q);
                 if (E.out_log)
-                    write_estimate(it, ev->utime, E.chans[it->chan].seq[ev->sample], o,
+                    write_estimate(it, ev, E.chans[it->chan].seq[ev->sample], o,
                                    it->samples ? it->cpu_ns / it->samples : 0);
             }
         }
@@ -258,16 +266,16 @@ static void on_reference(const logreader_event_t *le)
             count_malformed(le->channel);
             return;
         }
-        if (!refcheck_encoder(&E.rc, e->axis, e->utime, e->seq, e->lost_edges, scoreboard_encoder_flags(e->flags), &unverified))
-            return;
         r.utime = e->utime;
+        if (!refcheck_encoder(&E.rc, e->axis, &r.utime, e->seq, e->lost_edges, scoreboard_encoder_flags(e->flags), &unverified))
+            return;
         r.angle[e->axis] = e->angle_rad;
         r.axis_valid[e->axis] = true;
         r.unverified[e->axis] = unverified;
     } else {
         const ahrslab_attitude_t *a = &m.attitude;
-        bool ok = refcheck_full(&E.rc, a->utime, a->seq);
         r.utime = a->utime;
+        bool ok = refcheck_full(&E.rc, &r.utime, a->seq);
         r.full = true;
         r.q = quat_from_array(a->q);
         r.scored = !(a->flags & AHRSLAB_ATTITUDE_T_FLAG_NOT_SCORED);
@@ -289,7 +297,7 @@ static void on_imu(const logreader_event_t *le, int ci)
     chan_t *c = &E.chans[ci];
     est_input_from_imu(&m.imu, &c->in[c->n]);
     c->seq[c->n] = m.imu.seq;
-    E.ev[E.nev++] = (event_t){.chan = ci, .sample = c->n, .utime = m.imu.utime};
+    E.ev[E.nev++] = (event_t){.chan = ci, .sample = c->n, .utime = m.imu.utime, .timestamp = le->timestamp};
     c->n++;
     c->total++;
 }
@@ -513,6 +521,7 @@ int main(int argc, char **argv)
         metrics_free(E.inst[i].m);
         estimator_free(E.inst[i].est);
         free(E.inst[i].out);
+        free(E.inst[i].t);
     }
     for (int i = 0; i < E.nchan; i++) {
         free(E.chans[i].in);

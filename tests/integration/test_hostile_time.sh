@@ -3,7 +3,8 @@
 #  - offline (evaluate): one IMU sample an hour ahead, one an hour behind, and a clock step of the
 #    whole input and reference back by 2 s (an NTP step of the lab PC) cost the estimators the few
 #    skipped samples only: the figures are those of the clean log without those samples, and the
-#    skips are in the summary;
+#    skips are in the summary; scored from a recording of the estimates (as error_logger scores), the
+#    same figures and the step counted once;
 #  - a reference sample out of sequence is skipped and counted; a reference with q = 0 and an
 #    estimate with a NaN q are never scored (counted as a reference gap and as malformed); estimates
 #    missing from a log are counted from the gaps in their seq;
@@ -44,6 +45,19 @@ for name, a in bad["algorithms"].items():
 PY
 grep -q "warning: ekf: 6 samples skipped for an out-of-sequence utime, 1 clock steps of its input" "$H_TMP/jumps.out" ||
     h_fail "no warning in the table: $(cat "$H_TMP/jumps.out")"
+# scored as error_logger scores them (the estimates of the forged log recorded with it): the same
+# figures, the step counted once, no estimate paired with a reference of the other side of the step
+"$B/evaluate" --log "$H_TMP/jumps.lcm" --config "$C/ekf.json" --input-channel IMU_RAW --output "$H_TMP/jest.lcm" \
+    --summary "$H_TMP/jest.json" --quiet || h_fail "evaluate --output on the forged log"
+"$F" --merge "$H_TMP/jumps.lcm" "$H_TMP/jest.lcm" "$H_TMP/jscored.lcm" || h_fail "logforge --merge jumps"
+"$B/evaluate" --log "$H_TMP/jscored.lcm" --score --summary "$H_TMP/jscore.json" --quiet || h_fail "evaluate --score jumps"
+python3 - "$H_TMP/jest.json" "$H_TMP/jscore.json" <<'PY' || h_fail "scored from the log: $(cat "$H_TMP/jscore.json")"
+import json, sys
+off, sc = (json.load(open(f))["algorithms"]["ekf"] for f in sys.argv[1:])
+assert sc["time_steps"] == 1 and sc["time_skipped"] == 6 and sc["scored"] == off["scored"], sc
+assert abs(sc["total"]["rmse_deg"] - off["total"]["rmse_deg"]) < 1e-3, (sc["total"], off["total"])
+assert abs(sc["total"]["max_abs_deg"] - off["total"]["max_abs_deg"]) < 1e-3, (sc["total"], off["total"])
+PY
 
 # invalid quaternions: a zero reference, and (scored from the log) a NaN estimate
 "$B/evaluate" --log "$H_TMP/clean.lcm" --config "$C/ekf.json" --input-channel IMU_RAW --output "$H_TMP/est.lcm" \

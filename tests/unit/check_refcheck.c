@@ -5,11 +5,19 @@
 
 #define T0 1767225600000000LL
 
+/* a reading of axis 0 at utime */
+static bool enc_at(refcheck_t *r, int64_t utime, int64_t seq, int64_t lost, int flags, bool *unv)
+{
+    return refcheck_encoder(r, 0, &utime, seq, lost, flags, unv);
+}
+
 /* an encoder at 100 Hz on axis 0 */
 static bool enc(refcheck_t *r, int64_t k, int64_t lost, int flags, bool *unv)
 {
-    return refcheck_encoder(r, 0, T0 + k * 10000, k, lost, flags, unv);
+    return enc_at(r, T0 + k * 10000, k, lost, flags, unv);
 }
+
+static bool full(refcheck_t *r, int64_t utime, int64_t seq) { return refcheck_full(r, &utime, seq); }
 
 START_TEST(clean_stream_has_no_event)
 {
@@ -63,15 +71,15 @@ START_TEST(restart_and_gap_are_events)
     bool unv;
     for (int k = 0; k < 100; k++) enc(&r, k, 5, 0, &unv); /* 5 lost before: one event, at the start */
     ck_assert_int_eq(r.c.events, 1);
-    ck_assert(refcheck_encoder(&r, 0, T0 + 100 * 10000, 0, 0, REFCHECK_INDEX_ZEROED, &unv) && unv);
+    ck_assert(enc_at(&r, T0 + 100 * 10000, 0, 0, REFCHECK_INDEX_ZEROED, &unv) && unv);
     ck_assert_int_eq(r.c.by_cause[REFCHECK_EV_RESTART], 1);
     refcheck_t g;
     refcheck_init(&g);
     for (int k = 0; k < 100; k++) enc(&g, k, 0, 0, &unv);
     /* 3 s without a reading (seq going on: the reader published nothing): the confirming readings are
      * skipped, then a gap event */
-    for (int i = 0; i < 4; i++) ck_assert(!refcheck_encoder(&g, 0, T0 + (400 + i) * 10000, 100 + i, 0, 0, &unv));
-    ck_assert(refcheck_encoder(&g, 0, T0 + 404 * 10000, 104, 0, 0, &unv) && unv);
+    for (int i = 0; i < 4; i++) ck_assert(!enc_at(&g, T0 + (400 + i) * 10000, 100 + i, 0, 0, &unv));
+    ck_assert(enc_at(&g, T0 + 404 * 10000, 104, 0, 0, &unv) && unv);
     ck_assert_int_eq(g.c.by_cause[REFCHECK_EV_GAP], 1);
     ck_assert_int_eq(g.c.time_skipped, 4);
     ck_assert_int_eq(g.c.time_steps, 1);
@@ -91,15 +99,42 @@ START_TEST(times_out_of_sequence_are_skipped)
     refcheck_init(&r);
     bool unv;
     for (int k = 0; k < 100; k++) enc(&r, k, 0, 0, &unv);
-    ck_assert(!refcheck_encoder(&r, 0, T0 + 3600000000LL, 100, 0, 0, &unv));
-    ck_assert(refcheck_encoder(&r, 0, T0 + 95 * 10000, 101, 0, 0, &unv));
+    ck_assert(!enc_at(&r, T0 + 3600000000LL, 100, 0, 0, &unv));
+    ck_assert(enc_at(&r, T0 + 95 * 10000, 101, 0, 0, &unv));
     ck_assert(enc(&r, 102, 0, 0, &unv) && !unv);
     ck_assert_int_eq(r.c.events, 0);
     ck_assert_int_eq(r.c.time_skipped, 1);
     /* a full reference: the same time checks, never an event */
-    for (int k = 0; k < 100; k++) ck_assert(refcheck_full(&r, T0 + k * 1000, k));
-    ck_assert(!refcheck_full(&r, T0 - 3600000000LL, 100));
+    for (int k = 0; k < 100; k++) ck_assert(full(&r, T0 + k * 1000, k));
+    ck_assert(!full(&r, T0 - 3600000000LL, 100));
     ck_assert_int_eq(r.c.events, 0);
+}
+END_TEST
+
+/* a clock step of the full reference (seq going on) and a restarted encoder on the stepped clock: the
+ * times to pair at go on without the step */
+START_TEST(times_are_mapped_across_a_step)
+{
+    refcheck_t r;
+    refcheck_init(&r);
+    int64_t t;
+    for (int k = 0; k < 100; k++) ck_assert(full(&r, T0 + k * 1000, k));
+    for (int k = 100; k < 104; k++) ck_assert(!full(&r, T0 + k * 1000 - 2000000, k)); /* 2 s back */
+    t = T0 + 104 * 1000 - 2000000;
+    ck_assert(refcheck_full(&r, &t, 104));
+    ck_assert_int_eq(t, T0 + 104 * 1000);
+    t = T0 + 105 * 1000 - 2000000;
+    ck_assert(refcheck_full(&r, &t, 105));
+    ck_assert_int_eq(t, T0 + 105 * 1000);
+    bool unv;
+    for (int k = 0; k < 100; k++) enc(&r, k, 0, 0, &unv);
+    for (int k = 100; k < 105; k++) enc_at(&r, T0 + k * 10000 + 3600000000LL, k, 0, 0, &unv); /* 1 h ahead */
+    t = T0 + 105 * 10000 + 3600000000LL;
+    ck_assert(refcheck_encoder(&r, 0, &t, 105, 0, 0, &unv));
+    ck_assert_int_eq(t, T0 + 105 * 10000);
+    t = T0 + 106 * 10000 + 3600000000LL; /* the reader restarts, on the same clock */
+    ck_assert(refcheck_encoder(&r, 0, &t, 0, 0, 0, &unv));
+    ck_assert_int_eq(t, T0 + 106 * 10000);
 }
 END_TEST
 
@@ -112,6 +147,7 @@ static Suite *make_suite(void)
     tcase_add_test(tc, index_with_a_loss_stays_unverified);
     tcase_add_test(tc, restart_and_gap_are_events);
     tcase_add_test(tc, times_out_of_sequence_are_skipped);
+    tcase_add_test(tc, times_are_mapped_across_a_step);
     suite_add_tcase(s, tc);
     return s;
 }
