@@ -82,6 +82,19 @@ void calib_set_accel(calib_t *c, vec3_t offset_m_s2, const double correction[9])
     c->n_accel_corr = 9;
 }
 
+bool calib_matrix_ok(const double m[9], double ev[3])
+{
+    double a = 0;
+    for (int i = 0; i < 9; i++) {
+        if (!isfinite(m[i])) return false;
+        a = fmax(a, fabs(m[i]));
+    }
+    for (int i = 0; i < 3; i++)
+        for (int j = 0; j < i; j++)
+            if (fabs(m[i * 3 + j] - m[j * 3 + i]) > 1e-6 * a) return false;
+    return la_sym_eig(3, m, ev, NULL) == 0 && ev[0] > 0;
+}
+
 /* a matrix pair (offset + 3x3) is complete and the matrix symmetric positive definite */
 static int check_pair(const char *path, int n_vec, int n_mat, const char *vec_key, const char *mat_key,
                       const double m[9], const char *made_by, cfg_error_t *err)
@@ -91,13 +104,8 @@ static int check_pair(const char *path, int n_vec, int n_mat, const char *vec_ke
                  n_vec ? mat_key : vec_key, vec_key, mat_key);
         return -EINVAL;
     }
-    if (!n_mat) return 0;
-    double ev[3], a = 0;
-    for (int i = 0; i < 9; i++) a = fmax(a, fabs(m[i]));
-    bool sym = true;
-    for (int i = 0; i < 3; i++)
-        for (int j = 0; j < i; j++) sym = sym && fabs(m[i * 3 + j] - m[j * 3 + i]) <= 1e-6 * a;
-    if (!sym || la_sym_eig(3, m, ev, NULL) < 0 || !(ev[0] > 0)) {
+    double ev[3];
+    if (n_mat && !calib_matrix_ok(m, ev)) {
         snprintf(err->msg, sizeof err->msg,
                  "%s: $.%s: not a symmetric positive-definite matrix (expected the output of mag_calibrator %s)", path,
                  mat_key, made_by);

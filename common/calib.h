@@ -68,6 +68,9 @@ static inline bool calib_has_gyro_scale(const calib_t *c) { return c->n_gyro_sca
 void calib_set_mag(calib_t *c, vec3_t hard_iron_ut, const double soft_iron[9]);
 void calib_set_gyro(calib_t *c, vec3_t bias_rad_s, vec3_t noise_rad_s);
 void calib_set_accel(calib_t *c, vec3_t offset_m_s2, const double correction[9]);
+/* A correction matrix a calibration can hold: finite, symmetric (within 1e-6 of its largest entry) and
+ * positive definite. Its eigenvalues, ascending, in ev. */
+bool calib_matrix_ok(const double m[9], double ev[3]);
 
 /* An empty calibration (nothing applied). */
 void calib_init(calib_t *c);

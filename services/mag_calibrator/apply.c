@@ -8,7 +8,6 @@
 
 #include "ahrslab_mag_calibration_t.h"
 #include "lcmlog.h"
-#include "linalg.h"
 #include "log.h"
 #include "logreader.h"
 #include "msgtype.h"
@@ -109,16 +108,12 @@ static bool take_calibration(apply_t *a, const ahrslab_mag_calibration_t *m)
     memcpy(r.soft_iron, m->soft_iron, sizeof r.soft_iron);
     double ev[3] = {0, 0, 0};
     bool finite = isfinite(r.hard_iron_ut.x) && isfinite(r.hard_iron_ut.y) && isfinite(r.hard_iron_ut.z);
-    for (int i = 0; i < 9; i++) finite = finite && isfinite(r.soft_iron[i]);
-    bool symmetric = finite;
-    for (int i = 0; i < 3 && symmetric; i++)
-        for (int j = 0; j < i; j++) symmetric = symmetric && fabs(r.soft_iron[i * 3 + j] - r.soft_iron[j * 3 + i]) < 1e-6;
     if (!mc->cfg.calibration_source[0] || strcmp(m->source, mc->cfg.calibration_source))
         snprintf(why, sizeof why, "from \"%s\", not from the configured calibration_source \"%s\"", m->source,
                  mc->cfg.calibration_source);
-    else if (!symmetric || la_sym_eig(3, r.soft_iron, ev, NULL) < 0 || !(ev[0] > 0) ||
-             fabs(ev[0] * ev[1] * ev[2] - 1) > 1e-3)
-        snprintf(why, sizeof why, "its soft-iron matrix is not symmetric positive definite with determinant 1");
+    else if (!finite || !calib_matrix_ok(r.soft_iron, ev) || fabs(ev[0] * ev[1] * ev[2] - 1) > 1e-3)
+        snprintf(why, sizeof why, "its hard iron is not finite or its soft-iron matrix not symmetric positive "
+                 "definite with determinant 1");
     else {
         r.anisotropy = ev[2] / ev[0];
         magfit_check(&r, m->coverage_pct, mc->have_site ? mc->site.field_ut : NAN, &mc->cfg.fit.gates, why, sizeof why);

@@ -144,6 +144,26 @@ START_TEST(bad_files_name_the_key)
 }
 END_TEST
 
+/* what a file and a calibration from the bus must hold: finite, symmetric, positive definite */
+START_TEST(matrix_check)
+{
+    double ev[3];
+    const double W[9] = {1.04, 0.03, -0.02, 0.03, 0.97, 0.01, -0.02, 0.01, 1.01};
+    ck_assert(calib_matrix_ok(W, ev));
+    ck_assert(ev[0] > 0.9 && ev[0] <= ev[1] && ev[1] <= ev[2] && ev[2] < 1.1);
+    double m[9];
+    memcpy(m, W, sizeof m);
+    m[1] = 0.5; /* not symmetric */
+    ck_assert(!calib_matrix_ok(m, ev));
+    memcpy(m, W, sizeof m);
+    m[8] = -1; /* indefinite */
+    ck_assert(!calib_matrix_ok(m, ev));
+    memcpy(m, W, sizeof m);
+    m[4] = NAN;
+    ck_assert(!calib_matrix_ok(m, ev));
+}
+END_TEST
+
 START_TEST(apply_corrects_and_flags)
 {
     calib_t c;
@@ -213,6 +233,7 @@ static Suite *calib_suite(void)
     tcase_add_checked_fixture(tc, setup, teardown);
     tcase_add_test(tc, written_files_load_back);
     tcase_add_test(tc, bad_files_name_the_key);
+    tcase_add_test(tc, matrix_check);
     tcase_add_test(tc, apply_corrects_and_flags);
     suite_add_tcase(s, tc);
     return s;
