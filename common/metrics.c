@@ -144,8 +144,7 @@ void metrics_on_sample(metrics_t *m, metrics_sample_fn fn, void *user)
 /* finite and of unit norm within METRICS_UNIT_TOL (a NaN fails the comparison) */
 static bool unit_quat(quat_t q)
 {
-    double n = sqrt(q.w * q.w + q.x * q.x + q.y * q.y + q.z * q.z);
-    return fabs(n - 1) <= METRICS_UNIT_TOL;
+    return fabs(quat_norm(q) - 1) <= METRICS_UNIT_TOL;
 }
 
 static metrics_ref_t *ref_at(metrics_t *m, int i) { return &m->refs[(m->head + i) % m->s.ref_capacity]; }

@@ -78,9 +78,11 @@ static void print_table(void)
     }
     if (!g_nch) printf("(no messages)\n");
     for (int i = 0; i < g_nch; i++)
-        if (g_ch[i].malformed)
+        if (g_ch[i].malformed) {
+            char name[256];
             printf("malformed: %lld messages on %s are not whole %s messages\n", (long long)g_ch[i].malformed,
-                   g_ch[i].name, g_ch[i].type->name);
+                   log_escape(g_ch[i].name, name, sizeof name), g_ch[i].type->name);
+        }
 }
 
 static void print_vec(const double *v, int n)
