@@ -67,11 +67,14 @@ int tguard_check(tguard_t *g, int64_t utime, int64_t seq)
         g->skipped++;
         return TGUARD_SKIP;
     }
-    int64_t step_us;
-    if (g->last_seq >= 0 && seq > g->last_seq) /* consecutive samples: continue at the stream's period */
+    int64_t step_us, gone_us = utime - g->last_utime;
+    bool next = g->last_seq >= 0 && seq > g->last_seq; /* the stream's own next samples */
+    if (next && gone_us < 0) /* its clock went back: continue at the stream's period */
         step_us = llround((double)(seq - g->last_seq) * (g->period_s > 0 ? g->period_s : 1e-3) * 1e6);
+    else if (next) /* forward: a silence and a clock step look alike, and only the first is common */
+        step_us = gone_us;
     else /* a new stream: as much time as its clock says went by, and no less than a restart */
-        step_us = utime - g->last_utime > llround(g->s.restart_s * 1e6) ? utime - g->last_utime : llround(g->s.restart_s * 1e6);
+        step_us = gone_us > llround(g->s.restart_s * 1e6) ? gone_us : llround(g->s.restart_s * 1e6);
     int64_t internal = g->last_internal + (step_us > 0 ? step_us : 1);
     g->offset_us = internal - utime;
     g->ncand = 0;

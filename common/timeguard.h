@@ -10,11 +10,14 @@
  * not with the old base, the clock stepped and they become the base (TGUARD_STEP). seq < 0 = unknown
  * (one step per sample); a seq that does not increase counts as one step.
  *
- * tguard_internal() maps a utime onto a time base without the steps. Across a step of a stream whose seq
- * went on (the samples are consecutive: only their clock jumped, as in an NTP step) it continues at
- * the learned period, so that an integrator sees the dt the samples had; across a new base whose seq
- * restarted (the source restarted: how long it was gone is unknown) or without seq, it moves forward
- * by the time the new utime says, and by at least restart_s, so that an integrator restarts as it does
+ * tguard_internal() maps a utime onto a time base without the steps. Across a step back of a stream whose
+ * seq went on (consecutive samples: only their clock jumped, as in an NTP step) it continues at the
+ * learned period, so that an integrator sees the dt the samples had. Forward it moves by the time the
+ * new utime says: a source that was silent for a while (an unplugged sensor, an estimator whose input
+ * stopped) keeps its seq as a clock stepped forward would, and is far the commoner, and taking its
+ * silence for a few samples would pair and integrate across moments seconds apart. Across a new base
+ * whose seq restarted (how long the source was gone is unknown) or without seq, it moves forward by
+ * the time the new utime says and by at least restart_s, so that an integrator restarts as it does
  * after a gap. */
 #ifndef AHRSLAB_TIMEGUARD_H
 #define AHRSLAB_TIMEGUARD_H

@@ -111,8 +111,8 @@ START_TEST(times_out_of_sequence_are_skipped)
 }
 END_TEST
 
-/* a clock step of the full reference (seq going on) and a restarted encoder on the stepped clock: the
- * times to pair at go on without the step */
+/* a clock step back of the full reference and of an encoder (seq going on), then a restart of that
+ * encoder on the stepped clock: the times to pair at go on without the step */
 START_TEST(times_are_mapped_across_a_step)
 {
     refcheck_t r;
@@ -128,11 +128,11 @@ START_TEST(times_are_mapped_across_a_step)
     ck_assert_int_eq(t, T0 + 105 * 1000);
     bool unv;
     for (int k = 0; k < 100; k++) enc(&r, k, 0, 0, &unv);
-    for (int k = 100; k < 105; k++) enc_at(&r, T0 + k * 10000 + 3600000000LL, k, 0, 0, &unv); /* 1 h ahead */
-    t = T0 + 105 * 10000 + 3600000000LL;
+    for (int k = 100; k < 105; k++) enc_at(&r, T0 + k * 10000 - 5000000, k, 0, 0, &unv); /* 5 s back */
+    t = T0 + 105 * 10000 - 5000000;
     ck_assert(refcheck_encoder(&r, 0, &t, 105, 0, 0, &unv));
     ck_assert_int_eq(t, T0 + 105 * 10000);
-    t = T0 + 106 * 10000 + 3600000000LL; /* the reader restarts, on the same clock */
+    t = T0 + 106 * 10000 - 5000000; /* the reader restarts, on the same clock */
     ck_assert(refcheck_encoder(&r, 0, &t, 0, 0, 0, &unv));
     ck_assert_int_eq(t, T0 + 106 * 10000);
 }

@@ -44,8 +44,9 @@ START_TEST(isolated_outliers_are_skipped)
 }
 END_TEST
 
-/* the clock steps (an NTP step back by 2 s, a restart forward by an hour): after `confirm` samples the
- * new base holds; the internal time continues at the period, counted by seq */
+/* the clock steps (an NTP step back by 2 s, a jump forward by an hour): after `confirm` samples the new
+ * base holds; back, the internal time continues at the period, counted by seq; forward, it is the time
+ * the clock says (a source silent for an hour looks the same) */
 START_TEST(persistent_steps_become_the_base)
 {
     const int64_t shift[] = {-2000000, 3600000000LL};
@@ -56,12 +57,13 @@ START_TEST(persistent_steps_become_the_base)
         for (int i = 0; i < tguard_default_settings.confirm - 1; i++, s++)
             ck_assert_int_eq(feed(&g, s, shift[k]), TGUARD_SKIP);
         ck_assert_int_eq(feed(&g, s, shift[k]), TGUARD_STEP);
-        ck_assert_int_eq(tguard_internal(&g), T0 + s * 1000);
+        int64_t offset = shift[k] < 0 ? 0 : shift[k];
+        ck_assert_int_eq(tguard_internal(&g), T0 + s * 1000 + offset);
         for (s++; s < 300; s++) ck_assert_int_eq(feed(&g, s, shift[k]), TGUARD_OK);
         ck_assert_int_eq(g.steps, 1);
         ck_assert_int_eq(g.skipped, tguard_default_settings.confirm - 1);
         ck_assert_int_eq(g.outliers, 0);
-        ck_assert_int_eq(tguard_internal(&g), T0 + 299 * 1000);
+        ck_assert_int_eq(tguard_internal(&g), T0 + 299 * 1000 + offset);
     }
 }
 END_TEST
